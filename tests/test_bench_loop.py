@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-from animajaw.control.bench import figures, wire_budget
+from animajaw.control.bench import MachineStalls, StallProbe, figures, wire_budget
 from animajaw.control.session import RunResult
 from animajaw.control.telemetry import Telemetry
 from animajaw.kinematics.rigfile import load_rig
@@ -60,6 +60,43 @@ def test_jitter_is_measured_on_consecutive_ticks_only():
     assert f.tracking_max_ticks == 5  # |-5| at k = 5; the stale servo's None is left out
 
 
+def test_overruns_are_matched_with_the_machine_stalls_that_overlap_them():
+    # ticks 1 and 3 overrun (end after deadline + period); a stall overlaps tick 1 only, a
+    # second stall falls between ticks and explains nothing
+    ticks = [_tick(k, k * 0.005) for k in range(5)]
+    ticks[1]["end_s"] = 0.0112
+    ticks[3]["end_s"] = 0.0201
+    tel = Telemetry(path=None, header={}, ticks=ticks)
+    stalls = MachineStalls(5000, 3.0, ((0.0060, 0.0105), (0.0218, 0.0225)))
+    f = figures(tel, 200.0, RunResult(0, "completed", "ok", {"overruns": 2}), machine=stalls)
+    assert f.overruns_in_stalls == 1
+    assert stalls.count == 2 and stalls.longest_ms == pytest.approx(4.5)
+    assert stalls.longer_than(4.0) == 1
+
+
+def test_the_probe_sees_a_stall_of_its_own_process(tmp_path):
+    """The probe's process stopped for 60 ms (SIGSTOP/SIGCONT) reports one stall of at least
+    that length, between the two moments."""
+    import os
+    import signal
+    import time
+
+    with StallProbe(tmp_path, "t") as probe:
+        time.sleep(0.05)
+        before = time.monotonic()
+        os.kill(probe.proc.pid, signal.SIGSTOP)
+        time.sleep(0.06)
+        os.kill(probe.proc.pid, signal.SIGCONT)
+        after = time.monotonic()
+        time.sleep(0.05)
+    m = probe.result
+    assert m is not None and m.wakeups > 20
+    long = [(a, b) for a, b in m.stalls_s if b - a >= 0.055]
+    assert len(long) == 1
+    a, b = long[0]
+    assert a <= before + 0.002 and b >= after - 0.002
+
+
 NUMBER = r"(-?\d+(?:\.\d+)?|nan)"
 
 
@@ -77,6 +114,8 @@ def test_quick_bench_prints_every_figure():
     jitter = re.findall(rf"period jitter median / p99 / max\s+(?:{NUMBER} / {NUMBER} / {NUMBER} ms|n/a)", out)
     assert len(jitter) == 2
     assert len(re.findall(r"overruns / skipped ticks\s+\d+ / \d+", out)) == 2
+    assert len(re.findall(rf"machine stalls seen by an idle probe\s+\d+ over 3 ms \(\d+ over the {NUMBER} ms "
+                          r"period\), longest [\d.]+ ms; \d+ of the \d+ overruns during one", out)) == 2
     assert len(re.findall(rf"longest gap between tick starts\s+{NUMBER} ms", out)) == 2
     assert len(re.findall(r"tracking error p99 / max\s+\d+ / \d+ ticks", out)) == 2
     assert len(re.findall(r"reads retried / stale / fallen back\s+\d+ / \d+ / \d+", out)) == 2

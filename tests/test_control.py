@@ -200,6 +200,42 @@ def test_telemetry_survives_a_crash_mid_line_and_refuses_overwrite(tmp_path):
     assert path.read_text() == text
 
 
+def test_telemetry_records_reach_the_file_at_once_and_never_wait_for_a_sync(tmp_path, monkeypatch):
+    """Each record is in the file (the kernel's page cache) as soon as write() returns, so a
+    killed process loses nothing already written; while the writer thread is inside fdatasync
+    (which can hold an append up for tens of ms), records are handed to the thread, which writes
+    them in order when the sync returns."""
+    import threading
+    from animajaw.control import telemetry as telemetry_mod
+
+    in_sync, release, syncs = threading.Event(), threading.Event(), []
+    real_sync = telemetry_mod.os.fdatasync
+
+    def slow_sync(fd):
+        syncs.append(fd)
+        in_sync.set()
+        assert release.wait(10.0)
+        real_sync(fd)
+
+    monkeypatch.setattr(telemetry_mod.os, "fdatasync", slow_sync)
+    path = tmp_path / "t.jsonl"
+    writer = telemetry_mod.TelemetryWriter(path, sync=True)
+    writer.write({"type": "tick", "k": 0})
+    # no sync was in progress: the record is already readable by another process
+    assert json.loads(path.read_text().splitlines()[0])["k"] == 0
+    assert in_sync.wait(10.0)  # the thread is now stuck in its sync
+    for k in range(1, 5):
+        writer.write({"type": "tick", "k": k})  # returns at once, the sync notwithstanding
+    assert writer.handed_over == 4
+    assert len(path.read_text().splitlines()) == 1  # held by the thread until the sync returns
+    release.set()
+    writer.close()
+    assert [json.loads(line)["k"] for line in path.read_text().splitlines()] == [0, 1, 2, 3, 4]
+    assert len(syncs) >= 2  # the held records were synced too
+    with pytest.raises(ValueError, match="closed"):
+        writer.write({"type": "tick", "k": 5})
+
+
 def test_broken_telemetry_lines_are_named(tmp_path):
     bad = tmp_path / "bad.jsonl"
     bad.write_text(json.dumps({"type": "header", "format": "animajaw-telemetry"}) + "\nnot json\n{}\n")

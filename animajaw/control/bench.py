@@ -15,6 +15,12 @@ take the loop's CPU or GIL), and prints:
    loop asked for twice that rate on a bus with wire-time emulation, and the fraction of the
    wire limit it achieves.
 
+Beside each run an idle probe process (``stallprobe``) sleeps 1 ms at a time and records when
+it was kept off the CPU for more than 3 ms: the machine's own stalls (the kernel, other
+programs, the virtual machine's host). The report says how many of the loop's overruns
+overlapped one of them: an overrun during a machine stall longer than the period is not the
+loop's doing, and no program on that machine can avoid it.
+
 The issue's targets (200 Hz held for 60 s, p99 jitter < 1 ms, no overrun; at 1 Mbps >= 80 % of
 the wire limit) are printed as information: a benchmark never asserts. The pty carries the
 host's bytes at once (a pty has no baud rate); the bus's wire-time emulation times the servos'
@@ -23,6 +29,7 @@ replies, so only the reply's share of the wire time is emulated.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import select
@@ -98,6 +105,18 @@ def wire_budget(rig, baud_bps: int) -> WireBudget:
     return WireBudget(baud_bps, w1 - w0, w2 - w1, r2 - r1, bus.read_method)
 
 
+def _terminate(proc: subprocess.Popen) -> None:
+    """SIGTERM (the child's own clean exit), SIGKILL after 5 s; its stdout pipe closed."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(timeout=5.0)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    proc.stdout.close()
+
+
 # -- the virtual bus in its own process ---------------------------------------------------------
 class BusProcess:
     """``python -m animajaw virtual-bus`` in a child process; ``device`` is its pty."""
@@ -119,14 +138,7 @@ class BusProcess:
         self.device = line
 
     def close(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
-            try:
-                self.proc.wait(timeout=5.0)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-        self.proc.stdout.close()
+        _terminate(self.proc)
         self._log.close()
 
     def __enter__(self):
@@ -165,6 +177,59 @@ class LoopFigures:
     tracking_max_ticks: float = math.nan
     loop_cpu_ms: float = math.nan  # CPU time of the loop's process per tick
     bus_cpu_ms: float = math.nan  # CPU time of the virtual bus's process per tick
+    machine: "MachineStalls | None" = None  # what an idle probe process saw during the run
+    overruns_in_stalls: int = 0  # overruns whose tick overlapped one of the probe's stalls
+
+
+@dataclass(frozen=True)
+class MachineStalls:
+    """The stalls an idle process sleeping 1 ms at a time saw (``stallprobe``): the machine's own
+    delays, which no program running on it can ride through at a period shorter than them."""
+
+    wakeups: int
+    threshold_ms: float
+    stalls_s: tuple  # ((from_s, to_s), ...) in time.monotonic seconds
+
+    @property
+    def count(self) -> int:
+        return len(self.stalls_s)
+
+    @property
+    def longest_ms(self) -> float:
+        return max(((b - a) * 1e3 for a, b in self.stalls_s), default=0.0)
+
+    def longer_than(self, ms: float) -> int:
+        return sum(1 for a, b in self.stalls_s if (b - a) * 1e3 > ms)
+
+    def overlapping(self, start_s: float, end_s: float) -> bool:
+        return any(a < end_s and b > start_s for a, b in self.stalls_s)
+
+
+class StallProbe:
+    """``python -m animajaw.control.stallprobe`` in a child process while a run lasts."""
+
+    def __init__(self, workdir: Path, name: str, threshold_ms: float = 3.0):
+        self.out = workdir / f"{name}-stalls.json"
+        self.threshold_ms = threshold_ms
+        self.result: MachineStalls | None = None
+        self.proc = subprocess.Popen([sys.executable, "-m", "animajaw.control.stallprobe", str(self.out),
+                                      str(threshold_ms)], stdout=subprocess.PIPE, text=True)
+        ready, _, _ = select.select([self.proc.stdout], [], [], SERVER_START_S)
+        if not ready or self.proc.stdout.readline().strip() != "ready":
+            self.proc.kill()
+            raise AnimajawError("bench loop: the machine-stall probe did not start")
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        _terminate(self.proc)
+        try:
+            data = json.loads(self.out.read_text())
+            self.result = MachineStalls(int(data["wakeups"]), self.threshold_ms,
+                                        tuple((float(a), float(b)) for a, b in data["stalls"]))
+        except (OSError, ValueError, KeyError, TypeError):
+            self.result = None  # the figures then say the probe gave nothing
 
 
 def chewing(seconds: float):
@@ -214,8 +279,11 @@ class _CpuMarks:
         return ((self.last[0] - self.first[0]) / n * 1e3, (self.last[1] - self.first[1]) / n * 1e3)
 
 
-def figures(telemetry, rate_hz: float, result, cpu_ms: tuple[float, float] = (math.nan, math.nan)) -> LoopFigures:
-    """The figures of a run from its telemetry (tick times) and its RunResult (counters)."""
+def figures(telemetry, rate_hz: float, result, cpu_ms: tuple[float, float] = (math.nan, math.nan),
+            machine: MachineStalls | None = None) -> LoopFigures:
+    """The figures of a run from its telemetry (tick times) and its RunResult (counters); with
+    ``machine``, how many of the overruns (ticks ending after the next deadline) overlapped a
+    stall of the machine seen by the probe."""
     period = 1.0 / rate_hz
     ticks = telemetry.ticks
     k = np.array([t["k"] for t in ticks], dtype=np.int64)
@@ -230,6 +298,9 @@ def figures(telemetry, rate_hz: float, result, cpu_ms: tuple[float, float] = (ma
     gaps_ms = np.diff(start) * 1e3
     errors = np.abs([v for t in ticks for v in (t.get("err_ticks") or {}).values() if v is not None])
     stats = result.stats
+    overran = end > deadline + period
+    in_stalls = 0 if machine is None else sum(
+        1 for d, e in zip(deadline[overran], end[overran]) if machine.overlapping(d, e))
 
     def q(a, p):
         return float(np.percentile(a, p)) if a.size else math.nan
@@ -245,7 +316,7 @@ def figures(telemetry, rate_hz: float, result, cpu_ms: tuple[float, float] = (ma
         fallback_reads=int(stats.get("fallback_reads", 0)),
         exit_code=result.exit_code, message=result.message, longest_gap_ms=q(gaps_ms, 100),
         tracking_p99_ticks=q(errors, 99), tracking_max_ticks=q(errors, 100),
-        loop_cpu_ms=cpu_ms[0], bus_cpu_ms=cpu_ms[1])
+        loop_cpu_ms=cpu_ms[0], bus_cpu_ms=cpu_ms[1], machine=machine, overruns_in_stalls=in_stalls)
 
 
 class _Realtime:
@@ -301,16 +372,17 @@ def run_loop(rig, servos: list[str], *, baud_bps: int, rate_hz: float, seconds: 
             port.latency_ms = latency_ms
             cpu.mark()
 
-        if realtime:
-            with _Realtime([0, server.proc.pid]) as rt:
-                if say is not None:
-                    say(f"  ({name} run: loop and virtual bus under {rt.status})")
+        with StallProbe(workdir, name) as probe:
+            if realtime:
+                with _Realtime([0, server.proc.pid]) as rt:
+                    if say is not None:
+                        say(f"  ({name} run: loop and virtual bus under {rt.status})")
+                    result = run_setup(setup, chewing(seconds), on_tick=on_tick)
+            else:
                 result = run_setup(setup, chewing(seconds), on_tick=on_tick)
-        else:
-            result = run_setup(setup, chewing(seconds), on_tick=on_tick)
     telemetry = read_telemetry(path)
     if len(telemetry.ticks) < 3:
         raise AnimajawError(f"bench loop ({name}): the loop ran {len(telemetry.ticks)} ticks: "
                             f"{result.message}; telemetry: {path}")
     telemetry.ticks = telemetry.ticks[1:]  # the first tick ran with the start-up timeout
-    return figures(telemetry, rate_hz, result, cpu.per_tick_ms())
+    return figures(telemetry, rate_hz, result, cpu.per_tick_ms(), probe.result)

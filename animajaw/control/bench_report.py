@@ -71,11 +71,22 @@ def _print_loop(say, title: str, f: LoopFigures, watchdog_ms: int) -> None:
         ("tracking error p99 / max", f"{f.tracking_p99_ticks:.0f} / {f.tracking_max_ticks:.0f} ticks"),
         ("CPU per tick: loop process / bus process", f"{f.loop_cpu_ms:.3f} / {f.bus_cpu_ms:.3f} ms"),
         ("overruns / skipped ticks", f"{f.overruns} / {f.skipped}"),
+        ("machine stalls seen by an idle probe", _machine(f)),
         ("reads retried / stale / fallen back", f"{f.retries} / {f.stale_reads} / {f.fallback_reads}"),
         ("run ended", f"exit {f.exit_code}: {f.message}"),
     ]
     for label, value in rows:
         say(f"  {label:<42} {value}")
+
+
+def _machine(f: LoopFigures) -> str:
+    m = f.machine
+    if m is None:
+        return "n/a (the probe gave no result)"
+    period_ms = 1e3 / f.requested_hz
+    return (f"{m.count} over {m.threshold_ms:g} ms ({m.longer_than(period_ms)} over the {period_ms:.2f} ms "
+            f"period), longest {m.longest_ms:.1f} ms; {f.overruns_in_stalls} of the {f.overruns} overruns "
+            "during one")
 
 
 def run(args, say) -> int:

@@ -17,7 +17,6 @@ from __future__ import annotations
 import json
 import logging
 import os
-import queue
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,7 +31,16 @@ VERSION = 1
 
 
 class TelemetryWriter:
-    """Append-only JSON Lines writer; ``sync`` fdatasyncs each record from a writer thread."""
+    """Append-only JSON Lines writer; ``sync`` fdatasyncs each record from a writer thread.
+
+    A record goes to the kernel (``os.write``, no user-space buffer) as it is written, so a
+    crashed or killed process loses at most the record being written. The one exception keeps
+    the control loop off the disk: while the writer thread is inside ``fdatasync``, an append to
+    the same file can block for tens of milliseconds (ext4 makes it wait for the journal commit
+    the sync started: 26 ms seen at 200 Hz on this machine), so records written meanwhile are
+    handed to the thread, which writes them as soon as the sync returns, in order, before the
+    next sync. A kill during a sync therefore loses the records of that sync's duration (one
+    tick on a healthy disk); a power cut loses what was not yet synced."""
 
     def __init__(self, path, *, sync: bool = True, overwrite: bool = False):
         self.path = Path(path)
@@ -41,46 +49,82 @@ class TelemetryWriter:
             # never lose a recorded run by accident
             raise DataFileError(self.path, "telemetry", str(self.path),
                                 "a new file (use --overwrite to replace it)")
-        self._file = open(self.path, "w", encoding="utf-8")
+        self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_APPEND, 0o644)
         self.sync = sync
         self.records = 0
-        self._queue: queue.Queue | None = None
+        self.handed_over = 0  # records written by the thread because a sync was in progress
+        self._lock = threading.Lock()
+        self._held: list[bytes] = []  # records waiting for the sync in progress to end
+        self._syncing = False
+        self._wake = threading.Event()
+        self._closing = False
+        self._error: OSError | None = None
         self._thread = None
         if sync:
-            self._queue = queue.Queue()
             self._thread = threading.Thread(target=self._syncer, name="telemetry-sync", daemon=True)
             self._thread.start()
 
+    @property
+    def closed(self) -> bool:
+        return self._fd < 0
+
     def _syncer(self) -> None:
         while True:
-            item = self._queue.get()
-            # drain what is queued, then one fdatasync covers it
-            done = item is None
-            while not self._queue.empty():
-                done = self._queue.get() is None or done
+            self._wake.wait()
+            with self._lock:
+                self._wake.clear()
+                self._write_held()
+                closing = self._closing
+                self._syncing = True
             try:
-                os.fdatasync(self._file.fileno())
-            except (OSError, ValueError):
+                os.fdatasync(self._fd)
+            except OSError as exc:
+                self._error = exc
+            finally:
+                with self._lock:
+                    self._syncing = False
+                    if self._held:
+                        self._wake.set()  # written during the sync: write and sync them now
+            if closing or self._error is not None:
                 return
-            if done:
-                return
+
+    def _write_held(self) -> None:
+        held, self._held = self._held, []
+        for line in held:
+            self._write_all(line)
+
+    def _write_all(self, data: bytes) -> None:
+        view = memoryview(data)
+        while view:
+            view = view[os.write(self._fd, view):]
 
     def write(self, record: dict) -> None:
-        self._file.write(json.dumps(record, separators=(",", ":"), default=_jsonable) + "\n")
-        self._file.flush()
+        if self._fd < 0:
+            raise ValueError(f"telemetry {self.path} is closed")
+        line = (json.dumps(record, separators=(",", ":"), default=_jsonable) + "\n").encode("utf-8")
+        with self._lock:
+            if self._syncing or self._held:
+                self._held.append(line)  # a sync is in progress: the thread writes it after
+                self.handed_over += 1
+            else:
+                self._write_all(line)
         self.records += 1
-        if self._queue is not None:
-            self._queue.put(1)
+        if self._thread is not None:
+            self._wake.set()
 
     def close(self) -> None:
-        if self._file.closed:
+        if self._fd < 0:
             return
-        self._file.flush()
-        if self._queue is not None:
-            self._queue.put(None)
+        if self._thread is not None:
+            with self._lock:
+                self._closing = True
+            self._wake.set()
             self._thread.join(timeout=5.0)
-        os.fsync(self._file.fileno())
-        self._file.close()
+        with self._lock:
+            self._write_held()  # the thread stopped on an error or did not finish in time
+        os.fsync(self._fd)
+        os.close(self._fd)
+        self._fd = -1
 
     def __enter__(self):
         return self
