@@ -27,13 +27,20 @@ RIGS = {name: load_rig(name) for name in ("hinge-xm430", "full-6dof", "hinge-ax1
 
 def _tick_pose_tolerance(rig) -> np.ndarray:
     """Per envelope coordinate: how far half a tick of every joint can move it (bounds from
-    finite differences over each joint's limits), as (hinge, lateral, path, normal, up, fwd)."""
+    finite differences over each joint's limits), as (hinge, lateral, path, normal, up, fwd);
+    the lateral and path bounds move with the hinge, so its half tick widens theirs too."""
     per_channel = np.zeros(6)
     for j in rig.joints:
         q = np.linspace(*j.limits_rad, 2001)
         slope = np.nanmax(np.abs(np.gradient(j.linkage.value_from_joint(q), q)))
         per_channel[j.channel_index] = 0.5 * j.rad_per_tick * slope * 1.01
     h, tx, ty, tz, up, fwd = per_channel
+    env = rig.envelope
+    span = env.hinge_rad[1] - env.hinge_rad[0]
+    if span > 0:
+        bound_slope = lambda ends: max(abs(ends[0][1] - ends[0][0]), abs(ends[1][1] - ends[1][0])) / span
+        tx += h * bound_slope((env.lateral_bounds(env.hinge_rad[0]), env.lateral_bounds(env.hinge_rad[1])))
+        ty += h * bound_slope((env.path_bounds(env.hinge_rad[0]), env.path_bounds(env.hinge_rad[1])))
     return np.array([h, tx, ty + tz, ty + tz, up, fwd]) + 1e-12
 
 
@@ -154,7 +161,9 @@ def test_out_of_envelope_is_clamped_and_reported():
     assert hinge.applied == pytest.approx(rig.envelope.hinge_rad[1])
     # after enough ticks the jaw sits on the bound
     assert cmd.pose.hinge_rad == pytest.approx(rig.envelope.hinge_rad[1], abs=1e-9)
-    assert cmd.pose.translation_m[0] == pytest.approx(0.008, abs=1e-9)
+    # the lateral bound at the rig's widest opening (35 deg): the human +-10 mm (closed) narrowing
+    # linearly to +-4 mm at 37 deg gives 10 - 6 x 35/37 mm, inside the rig's own +-8 mm
+    assert cmd.pose.translation_m[0] == pytest.approx(0.010 - 0.006 * 35 / 37, abs=1e-9)
 
 
 def test_unrealised_channels_are_reported_on_a_hinge_rig():

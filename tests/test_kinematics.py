@@ -4,6 +4,7 @@ IK/FK round trips of every linkage, the envelope's clamping."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -142,13 +143,36 @@ def test_envelope_clamps_and_reports_each_bound():
     by = {n.channel: n for n in notes}
     assert by["hinge_rad"].applied == pytest.approx(math.radians(37))
     assert by["hinge_rad"].amount == pytest.approx(math.radians(37) - math.radians(50))
-    assert by["lateral_m"].applied == pytest.approx(0.010)
+    # lateral: +-10 mm with the teeth together, +-4 mm at full opening (37 deg)
+    assert by["lateral_m"].applied == pytest.approx(0.004)
+    assert PHYSIOLOGICAL.clamp(JawPose(0.0, (0.02, 0.0, 0.0)))[0].translation_m[0] == pytest.approx(0.010)
+    half = PHYSIOLOGICAL.clamp(JawPose(math.radians(18.5), (-0.02, 0.0, 0.0)))[0]
+    assert half.translation_m[0] == pytest.approx(-0.007)
     assert by["throat_up_m"].applied == pytest.approx(0.018)
     assert by["throat_forward_m"].applied == pytest.approx(-0.003)
     # at full opening the condyle must have moved forward at least 12.2 mm along the path
     assert by["path_m"].limit == "min" and by["path_m"].applied == pytest.approx(0.0122)
     inside = G.coupled_pose(math.radians(20), 0.003)
     assert PHYSIOLOGICAL.clamp(inside) == (inside, [])
+
+
+def test_intersection_of_narrowing_lateral_bounds_is_taken_at_both_hinge_ends():
+    """A mechanism with a constant +-8 mm and the human +-10 -> +-4 mm: the intersection is
+    +-8 mm closed and, at the mechanism's widest opening (30 deg), the human bound there."""
+    mech = PoseEnvelope((0.0, math.radians(30)), (-0.008, 0.008), (-0.001, 0.008), (-0.001, 0.018),
+                        (-0.0015, 0.0015), (-0.002, 0.015), (-0.002, 0.012))
+    both = mech.intersect(PHYSIOLOGICAL)
+    assert both.lateral_bounds(0.0) == pytest.approx((-0.008, 0.008))
+    at_30 = 0.010 - 0.006 * 30 / 37
+    assert both.lateral_bounds(math.radians(30)) == pytest.approx((-at_30, at_30))
+    # the chord between the two ends lies inside both envelopes' bounds
+    for h in np.linspace(0.0, math.radians(30), 13):
+        lo, hi = both.lateral_bounds(h)
+        assert lo >= max(mech.lateral_bounds(h)[0], PHYSIOLOGICAL.lateral_bounds(h)[0]) - 1e-15
+        assert hi <= min(mech.lateral_bounds(h)[1], PHYSIOLOGICAL.lateral_bounds(h)[1]) + 1e-15
+    with pytest.raises(ValueError, match="lateral"):
+        replace(mech, lateral_m=(0.005, 0.008), lateral_open_m=None).intersect(
+            replace(PHYSIOLOGICAL, lateral_open_m=(-0.004, 0.001)))
 
 
 def test_protrusion_and_retrusion_limits_when_closed():

@@ -194,3 +194,17 @@ def test_auto_mode_keeps_the_lips_rigid_only_while_chewing(tmp_path, models):
     modes = [r.states(i)["commanded"].mode for i in range(len(t))]
     r.close()
     assert modes == ["open", "open", "chewing", "open"]
+
+
+def test_auto_mode_leaves_the_chewing_mode_beyond_its_range():
+    """A chewing part that opens wider than a sealed mouth can (a user's keyframes) is shown in
+    the open mode there, and in the chewing mode again once back in range."""
+    from animajaw.render.skinstream import mode_for
+    from animajaw.skin.model import CHEWING_MAX_HINGE_RAD
+
+    assert mode_for("auto", "chew-left", CHEWING_MAX_HINGE_RAD) == "chewing"
+    assert mode_for("auto", "chew-left", CHEWING_MAX_HINGE_RAD + 1e-6) == "open"
+    assert mode_for("auto", "eat", 0.0) == "open"
+    assert mode_for("chewing", "eat", 0.5) == "chewing"  # an explicit mode is obeyed
+    with pytest.raises(ValueError, match="expected one of"):
+        mode_for("sealed", "chew")

@@ -16,7 +16,7 @@ from animajaw.motions.eating import swallow
 from animajaw.skin import regions as R
 from animajaw.skin.energy import SpringSystem
 from animajaw.skin.face import Face, triangle_normals
-from animajaw.skin.model import SkinModel
+from animajaw.skin.model import CHEWING_MAX_HINGE_RAD, SkinModel
 from animajaw.skin.simulator import SkinSimulator
 from animajaw.skin.solver_newton import NewtonSolver
 from animajaw.skin.solvers_explicit import ExplicitSolver
@@ -157,11 +157,8 @@ def test_symmetric_pose_gives_a_mirror_symmetric_face(opening):
 #: mode: the mouth corners stretch to about 2.3x at 37 degrees of hinge (measured).
 MAX_STRETCH = {"open": 2.6, "chewing": 4.0}
 #: Chewing mode keeps the lips sealed, the lower lip a rigid body turned about the mouth line,
-#: so it is tested to this hinge (a closed-mouth chew gapes about 10 degrees): beyond about 20
-#: degrees the turned lower lip lifts its corners above the upper lip's and the corner
-#: triangles fold over at 5k nodes (measured); the skin between the held lower lip and the
-#: dropped chin stretches to about 3.7x at 18 degrees (3.9x at 37).
-CHEWING_MAX_HINGE_RAD = np.deg2rad(18.0)
+#: so it is tested to CHEWING_MAX_HINGE_RAD (18 degrees; a closed-mouth chew gapes about 10):
+#: the skin between the held lower lip and the dropped chin stretches to about 3.7x there.
 
 
 def _no_inverted_triangles(model, rest, x):
@@ -174,8 +171,9 @@ def _no_inverted_triangles(model, rest, x):
 def envelope_extremes(h_max=None):
     """The pose envelope's extremes (animajaw.kinematics.envelope.PHYSIOLOGICAL), up to hinge
     ``h_max`` (default: the envelope's own): the widest opening at both ends of its coupled
-    forward translation, full protrusion, and the lateral extremes (at half the opening, with
-    the translation in the middle of its band)."""
+    forward translation, full protrusion, the lateral extremes at half the opening, and the
+    widest opening with the full lateral shift allowed there (each with the translation in the
+    middle of its band)."""
     env, g = PHYSIOLOGICAL, PHYSIOLOGICAL.geometry
     h_max = env.hinge_rad[1] if h_max is None else min(h_max, env.hinge_rad[1])
 
@@ -186,12 +184,15 @@ def envelope_extremes(h_max=None):
     lo, hi = env.path_bounds(h_max)
     half = 0.5 * h_max
     mid = float(np.mean(env.path_bounds(half)))
+    mid_max = float(np.mean(env.path_bounds(h_max)))
     return {
         "widest-retruded": on_path(h_max, float(lo)),
         "widest-protruded": on_path(h_max, float(hi)),
         "protruded-closed": on_path(0.0, float(env.path_bounds(0.0)[1])),
-        "lateral-left": on_path(half, mid, env.lateral_m[1]),
-        "lateral-right": on_path(half, mid, env.lateral_m[0]),
+        "lateral-left": on_path(half, mid, float(env.lateral_bounds(half)[1])),
+        "lateral-right": on_path(half, mid, float(env.lateral_bounds(half)[0])),
+        "widest-left": on_path(h_max, mid_max, float(env.lateral_bounds(h_max)[1])),
+        "widest-right": on_path(h_max, mid_max, float(env.lateral_bounds(h_max)[0])),
     }
 
 

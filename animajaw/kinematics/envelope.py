@@ -3,15 +3,17 @@
 A pose is described in *envelope coordinates* (:class:`EnvelopeCoords`): hinge, lateral shift
 (x), position along the condylar path (s, downward-forward), offset normal to the path (n), and
 the two throat channels. The envelope bounds each of them; the path bounds grow linearly with the
-hinge (forward translation comes with opening), so the allowed set is convex.
+hinge (forward translation comes with opening) and the lateral bounds may narrow linearly with it
+(the border movements in the frontal plane close in towards the midline at wide opening), so
+the allowed set is convex.
 
 :data:`PHYSIOLOGICAL` holds the human figures of ``shared/reference/jaw-motion.md``. A rig's
 mechanism envelope is intersected with it (:meth:`PoseEnvelope.intersect`). Clamping returns the
 clamped pose and one :class:`Intervention` per bound that acted: nothing is clamped silently.
 
 For the safety envelope the set is also mapped onto a box: ``params`` are
-(hinge, x, sigma, n, up, forward) with sigma in [0, 1] the fraction of the allowed path range at
-that hinge, so a per-channel limiter that keeps each parameter in its interval keeps the pose in
+(hinge, lambda, sigma, n, up, forward) with lambda and sigma in [0, 1] the fractions of the
+allowed lateral and path ranges at that hinge, so a per-channel limiter that keeps each parameter in its interval keeps the pose in
 the envelope.
 """
 
@@ -29,7 +31,7 @@ COORD_NAMES = ("hinge_rad", "lateral_m", "path_m", "normal_m", "throat_up_m", "t
 #: Clamping below this (m or rad) is floating-point noise of the coordinate change: applied but
 #: not reported as an intervention.
 FLOAT_NOISE = 1e-12
-PARAM_NAMES = ("hinge_rad", "lateral_m", "path_fraction", "normal_m", "throat_up_m",
+PARAM_NAMES = ("hinge_rad", "lateral_fraction", "path_fraction", "normal_m", "throat_up_m",
                "throat_forward_m")
 
 
@@ -86,9 +88,12 @@ def _interval(name: str, pair) -> tuple[float, float]:
 class PoseEnvelope:
     """Bounds of the allowed poses.
 
-    hinge_rad, lateral_m, normal_m, throat_up_m, throat_forward_m: [lo, hi] intervals.
+    hinge_rad, lateral_m, normal_m, throat_up_m, throat_forward_m: [lo, hi] intervals;
+        ``lateral_m`` holds at the lowest hinge of ``hinge_rad``.
     path_lo_m / path_hi_m: lower / upper bound of the path coordinate s at the lowest and at the
         highest hinge of ``hinge_rad`` (linear in between): (at_hinge_lo, at_hinge_hi).
+    lateral_open_m: the lateral [lo, hi] at the highest hinge (linear in between); None (the
+        default) for ``lateral_m`` at every hinge.
     geometry: gives the path direction (path_angle_rad).
     Raises ValueError if an interval is empty or not finite.
     """
@@ -101,6 +106,7 @@ class PoseEnvelope:
     throat_up_m: tuple[float, float]
     throat_forward_m: tuple[float, float]
     geometry: JawGeometry = JawGeometry()
+    lateral_open_m: tuple[float, float] | None = None
 
     def __post_init__(self):
         for name in ("hinge_rad", "lateral_m", "normal_m", "throat_up_m", "throat_forward_m"):
@@ -110,6 +116,8 @@ class PoseEnvelope:
         for end in (0, 1):
             _interval(f"path at hinge {'lo' if end == 0 else 'hi'}",
                       (self.path_lo_m[end], self.path_hi_m[end]))
+        open_ = self.lateral_m if self.lateral_open_m is None else self.lateral_open_m
+        object.__setattr__(self, "lateral_open_m", _interval("lateral_open_m", open_))
 
     # ---- coordinates --------------------------------------------------------------------------
     def _frac(self, hinge_rad):
@@ -121,6 +129,13 @@ class PoseEnvelope:
         f = self._frac(hinge_rad)
         lo = self.path_lo_m[0] + (self.path_lo_m[1] - self.path_lo_m[0]) * f
         hi = self.path_hi_m[0] + (self.path_hi_m[1] - self.path_hi_m[0]) * f
+        return lo, hi
+
+    def lateral_bounds(self, hinge_rad):
+        """(x_lo, x_hi) of the lateral shift at ``hinge_rad`` (scalars or arrays), metres."""
+        f = self._frac(hinge_rad)
+        lo = self.lateral_m[0] + (self.lateral_open_m[0] - self.lateral_m[0]) * f
+        hi = self.lateral_m[1] + (self.lateral_open_m[1] - self.lateral_m[1]) * f
         return lo, hi
 
     def coords(self, pose: JawPose) -> EnvelopeCoords:
@@ -138,18 +153,17 @@ class PoseEnvelope:
 
     def params_lo_hi(self) -> tuple[np.ndarray, np.ndarray]:
         """Box of the parameters (PARAM_NAMES order): (lo, hi) arrays."""
-        lo = np.array([self.hinge_rad[0], self.lateral_m[0], 0.0, self.normal_m[0],
+        lo = np.array([self.hinge_rad[0], 0.0, 0.0, self.normal_m[0],
                        self.throat_up_m[0], self.throat_forward_m[0]])
-        hi = np.array([self.hinge_rad[1], self.lateral_m[1], 1.0, self.normal_m[1],
+        hi = np.array([self.hinge_rad[1], 1.0, 1.0, self.normal_m[1],
                        self.throat_up_m[1], self.throat_forward_m[1]])
         return lo, hi
 
     def params_from_coords(self, c: EnvelopeCoords) -> np.ndarray:
         """Envelope coordinates (inside the envelope) -> parameters (6,)."""
-        s_lo, s_hi = self.path_bounds(c.hinge_rad)
-        width = s_hi - s_lo
-        sigma = 0.5 if width <= 1e-12 else (c.path_m - s_lo) / width
-        return np.array([c.hinge_rad, c.lateral_m, sigma, c.normal_m, c.throat_up_m,
+        lam = _fraction(c.lateral_m, *self.lateral_bounds(c.hinge_rad))
+        sigma = _fraction(c.path_m, *self.path_bounds(c.hinge_rad))
+        return np.array([c.hinge_rad, lam, sigma, c.normal_m, c.throat_up_m,
                          c.throat_forward_m], dtype=float)
 
     def translation_from_params(self, params):
@@ -158,9 +172,10 @@ class PoseEnvelope:
         h = p[..., 0]
         s_lo, s_hi = self.path_bounds(h)
         s = s_lo + p[..., 2] * (s_hi - s_lo)
+        x_lo, x_hi = self.lateral_bounds(h)
         g = self.geometry
         t = s[..., None] * g.path_direction + p[..., 3][..., None] * g.path_normal
-        t[..., 0] = p[..., 1]
+        t[..., 0] = x_lo + p[..., 1] * (x_hi - x_lo)
         return h, t, p[..., 4:6]
 
     def pose_from_params(self, params) -> JawPose:
@@ -171,8 +186,8 @@ class PoseEnvelope:
     def clamp(self, pose: JawPose) -> tuple[JawPose, list[Intervention]]:
         """The nearest-per-coordinate pose inside the envelope and the bounds that acted.
 
-        Hinge first, then the path coordinate within the bounds at the clamped hinge, and the
-        other coordinates independently. NaN/inf are not handled here (see SafetyEnvelope).
+        Hinge first, then the lateral and path coordinates within their bounds at the clamped
+        hinge, and the other coordinates independently. NaN/inf are not handled here (see SafetyEnvelope).
         """
         c = self.coords(pose)
         out: list[Intervention] = []
@@ -187,9 +202,10 @@ class PoseEnvelope:
 
         h = clip("hinge_rad", c.hinge_rad, *self.hinge_rad)
         s_lo, s_hi = self.path_bounds(h)
+        x_lo, x_hi = self.lateral_bounds(h)
         clamped = EnvelopeCoords(
             h,
-            clip("lateral_m", c.lateral_m, *self.lateral_m),
+            clip("lateral_m", c.lateral_m, float(x_lo), float(x_hi)),
             clip("path_m", c.path_m, float(s_lo), float(s_hi)),
             clip("normal_m", c.normal_m, *self.normal_m),
             clip("throat_up_m", c.throat_up_m, *self.throat_up_m),
@@ -205,8 +221,9 @@ class PoseEnvelope:
         tols = np.broadcast_to(np.asarray(tol, dtype=float), (6,))
         c = self.coords(pose)
         s_lo, s_hi = self.path_bounds(c.hinge_rad)
+        x_lo, x_hi = self.lateral_bounds(c.hinge_rad)
         checks = [("hinge_rad", c.hinge_rad, self.hinge_rad),
-                  ("lateral_m", c.lateral_m, self.lateral_m),
+                  ("lateral_m", c.lateral_m, (float(x_lo), float(x_hi))),
                   ("path_m", c.path_m, (float(s_lo), float(s_hi))),
                   ("normal_m", c.normal_m, self.normal_m),
                   ("throat_up_m", c.throat_up_m, self.throat_up_m),
@@ -226,28 +243,31 @@ class PoseEnvelope:
     def intersect(self, other: "PoseEnvelope") -> "PoseEnvelope":
         """The poses allowed by both (geometry of ``self``).
 
-        The path bounds of the result are linear in the hinge between the chords of the two
-        envelopes' bounds at the new hinge ends; since the lower bound of the intersection is
-        convex and the upper concave, the chords lie inside: the result is a (possibly slightly
-        smaller) subset of the true intersection. Raises ValueError if it is empty.
+        The path and lateral bounds of the result are linear in the hinge between the chords of
+        the two envelopes' bounds at the new hinge ends; since the lower bound of the
+        intersection is convex and the upper concave, the chords lie inside: the result is a
+        (possibly slightly smaller) subset of the true intersection. Raises ValueError if it is
+        empty.
         """
         def meet(a, b):
             return max(a[0], b[0]), min(a[1], b[1])
 
         hinge = meet(self.hinge_rad, other.hinge_rad)
         _interval("hinge_rad (intersection)", hinge)
-        ends_lo, ends_hi = [], []
-        for h in hinge:
-            a_lo, a_hi = self.path_bounds(h)
-            b_lo, b_hi = other.path_bounds(h)
-            ends_lo.append(float(max(a_lo, b_lo)))
-            ends_hi.append(float(min(a_hi, b_hi)))
+
+        def chords(bounds):
+            ends = [meet(bounds(self, h), bounds(other, h)) for h in hinge]
+            return [tuple(float(e[i]) for e in ends) for i in (0, 1)]
+
+        path_lo, path_hi = chords(PoseEnvelope.path_bounds)
+        lateral_lo, lateral_hi = chords(PoseEnvelope.lateral_bounds)
         return replace(
             self,
             hinge_rad=hinge,
-            lateral_m=meet(self.lateral_m, other.lateral_m),
-            path_lo_m=tuple(ends_lo),
-            path_hi_m=tuple(ends_hi),
+            lateral_m=(lateral_lo[0], lateral_hi[0]),
+            lateral_open_m=(lateral_lo[1], lateral_hi[1]),
+            path_lo_m=path_lo,
+            path_hi_m=path_hi,
             normal_m=meet(self.normal_m, other.normal_m),
             throat_up_m=meet(self.throat_up_m, other.throat_up_m),
             throat_forward_m=meet(self.throat_forward_m, other.throat_forward_m),
@@ -260,11 +280,20 @@ class PoseEnvelope:
         return lo + grid * (hi - lo)
 
 
+def _fraction(value, lo, hi) -> float:
+    """Where ``value`` lies in [lo, hi] as a fraction; 0.5 for a (numerically) empty width."""
+    width = hi - lo
+    return 0.5 if width <= 1e-12 else (value - lo) / width
+
+
 def _deg(v: float) -> float:
     return math.radians(v)
 
 
-#: The human envelope (shared/reference/jaw-motion.md): hinge 0-37 deg; lateral +-10 mm;
+#: The human envelope (shared/reference/jaw-motion.md): hinge 0-37 deg; lateral +-10 mm with the
+#: teeth together, where lateral excursion is measured, narrowing to +-4 mm at 37 deg (the
+#: border movements in the frontal plane, Posselt's envelope, close in towards the midline at
+#: maximum opening; +-10 mm at 35 deg also turned skin triangles over at the mouth corners);
 #: along the condylar path from 1 mm retruded to 9 mm protruded with the mouth closed; with
 #: opening both bounds move forward (translation comes with opening and reaches about 12-20 mm
 #: at full opening), the rearmost position to 12.2 mm and the foremost to 20 mm at 37 deg, so the
@@ -274,6 +303,7 @@ def _deg(v: float) -> float:
 PHYSIOLOGICAL = PoseEnvelope(
     hinge_rad=(0.0, _deg(37.0)),
     lateral_m=(-0.010, 0.010),
+    lateral_open_m=(-0.004, 0.004),
     path_lo_m=(-0.001, 0.0122),
     path_hi_m=(0.009, 0.020),
     normal_m=(-0.0015, 0.0015),

@@ -41,8 +41,9 @@ log = logging.getLogger(__name__)
 #: (covers the sampled derivative bounds and higher-order terms).
 MARGIN = 0.9
 #: Relative speeds wanted per parameter (PARAM_NAMES order) when joint budgets are shared:
-#: hinge 150 deg/s, lateral 0.1 m/s, path fraction 1.5 /s, normal 0.02 m/s, throat 0.15 m/s.
-NOMINAL_VELOCITY = np.array([math.radians(150.0), 0.1, 1.5, 0.02, 0.15, 0.15])
+#: hinge 150 deg/s, lateral fraction 5 /s (0.1 m/s across the human 20 mm), path fraction
+#: 1.5 /s, normal 0.02 m/s, throat 0.15 m/s.
+NOMINAL_VELOCITY = np.array([math.radians(150.0), 5.0, 1.5, 0.02, 0.15, 0.15])
 #: Limits for parameters no joint depends on (unrealised channels pinned to a point anyway).
 _FREE_RATE = 1e3
 

@@ -22,6 +22,9 @@ HABITUAL_RATE_HZ = 1.4
 OPEN_FRACTION, CLOSE_FRACTION = 0.35, 0.45
 
 
+MAX_GAPE_MM = 25.0
+
+
 def excursion_scale(rate_hz: float) -> float:
     """1 up to the habitual rate, then (1.4 / rate) ** 0.7."""
     return 1.0 if rate_hz <= HABITUAL_RATE_HZ else (HABITUAL_RATE_HZ / rate_hz) ** 0.7
@@ -34,7 +37,9 @@ def chew(rate: float = HABITUAL_RATE_HZ, gape_mm: float = 17.0, cycles: int = 8,
     shift toward the working side (first_side +1 = subject's left, +x), sides alternating every
     ``side_every`` cycles. meta["cycles"] lists (start_s, side) per cycle."""
     require(0 < rate <= 3.0, f"chew: rate {rate} Hz must be in (0, 3] (voluntary chewing < 3 Hz)")
-    require(0 < gape_mm <= 30, f"chew: gape_mm {gape_mm} must be in (0, 30]")
+    # 25 mm (15 degrees of hinge) is well above a human chew's 15-20 mm and inside the range the
+    # skin's chewing mode is tested to (animajaw.skin.model.CHEWING_MAX_HINGE_RAD)
+    require(0 < gape_mm <= MAX_GAPE_MM, f"chew: gape_mm {gape_mm} must be in (0, {MAX_GAPE_MM:g}]")
     require(int(cycles) >= 1 and int(side_every) >= 1, "chew: cycles and side_every must be >= 1")
     require(0 <= lateral_mm <= 8, f"chew: lateral_mm {lateral_mm} must be in [0, 8]")
     require(first_side in (1, -1), f"chew: first_side {first_side} must be +1 or -1")

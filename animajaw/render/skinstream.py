@@ -2,8 +2,9 @@
 frame, so each source (commanded, read-back) keeps its own stream.
 
 Mode "auto" follows the motion's parts when they are known: the paper's chewing mode (lips
-rigid, mouth kept closed) inside a part whose name contains "chew", the open mode (lips solved)
-elsewhere; without parts, the open mode throughout. Solver "newton" brings every frame to rest
+rigid, mouth kept closed) inside a part whose name contains "chew", as long as the jaw stays in
+the range that mode is made for (``CHEWING_MAX_HINGE_RAD``: a sealed mouth cannot open wider), the
+open mode (lips solved) elsewhere; without parts, the open mode throughout. Solver "newton" brings every frame to rest
 (files); "live" spends a fixed budget per frame (the live window).
 """
 
@@ -15,7 +16,7 @@ import numpy as np
 
 from animajaw.kinematics.pose import JawPose
 from animajaw.skin.face import Face
-from animajaw.skin.model import SkinModel
+from animajaw.skin.model import CHEWING_MAX_HINGE_RAD, SkinModel
 from animajaw.skin.simulator import SkinSimulator
 
 MODES = ("auto", "open", "chewing")
@@ -46,13 +47,15 @@ class FaceModels:
         return self._models[mode]
 
 
-def mode_for(mode: str, part: str) -> str:
-    """The skin mode for a frame in motion part ``part`` ("" unknown) under setting ``mode``."""
+def mode_for(mode: str, part: str, hinge_rad: float = 0.0) -> str:
+    """The skin mode for a frame at ``hinge_rad`` in motion part ``part`` ("" unknown) under
+    setting ``mode``."""
     if mode not in MODES:
         raise ValueError(f"mode = {mode!r}: expected one of {MODES}")
     if mode != "auto":
         return mode
-    return "chewing" if "chew" in part.lower() else "open"
+    chewing = "chew" in part.lower() and hinge_rad <= CHEWING_MAX_HINGE_RAD
+    return "chewing" if chewing else "open"
 
 
 class SkinStream:
@@ -76,7 +79,7 @@ class SkinStream:
         return self._sims[mode]
 
     def step(self, pose: JawPose, part: str = "") -> SkinState:
-        mode = mode_for(self.mode, part)
+        mode = mode_for(self.mode, part, pose.hinge_rad)
         sim = self._sim(mode)
         frame = sim.step(pose)
         self.last_diagnostics = frame.diagnostics

@@ -10,6 +10,14 @@ Modes (the paper's section 4):
   while the chin drops and swings (the paper's "mouth stays closed"); "jaw" carries it rigidly by
   ``lower_jaw_transform`` exactly like the mandible (the mouth then opens with the teeth).
 
+The chewing mode is made for a chewing gape: its sealed lips keep the skin connected (no
+triangle turned over, skin springs under 4x their length) up to ``CHEWING_MAX_HINGE_RAD`` = 18
+degrees of hinge at every lateral shift and protrusion allowed there (tested at 900 and 5k
+nodes); a human chew gapes 15-20 mm (9-12 degrees) and ``animajaw.motions.chewing.chew`` at most
+25 mm (15 degrees). Beyond about 20 degrees the turned lower lip lifts its corners above the
+upper lip's and the corner triangles fold over (measured), so wider openings belong to the open
+mode (``render.skinstream`` switches to it there).
+
 In every mode the outer rim (top, sides, base of the neck) is held by its anchors' blend of
 skull and jaw, and the Adam's-apple nodes move kinematically like their anchors: the throat
 channel (up, forward) scaled by their throat weight (swallowing, Fig. 5) plus the blended
@@ -33,6 +41,8 @@ from animajaw.skin.face import Face
 from animajaw.skin.springs import SpringNetwork, build_springs
 
 MODES = ("open", "chewing")
+#: The widest hinge the chewing mode is made for (see the module docstring).
+CHEWING_MAX_HINGE_RAD = float(np.deg2rad(18.0))
 LOWER_LIP_MODES = ("sealed", "jaw")
 
 
