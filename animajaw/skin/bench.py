@@ -33,7 +33,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--tol", type=float, default=1e-5, help="rest tolerance, N")
     parser.add_argument("--cap-s", type=float, default=60.0,
                         help="time cap per explicit solver and size, seconds")
-    parser.add_argument("--live-budget", type=int, default=20, help="CG iterations per live frame")
+    parser.add_argument("--live-budget", type=int, default=30,
+                        help="CG iterations per live frame (in at most 2 Newton steps)")
 
 
 def _chewing_poses(n_frames: int) -> list[JawPose]:
@@ -86,8 +87,8 @@ def _bench_size(n_nodes, solvers, args, poses, say):
         status = "ok" if dev < AGREEMENT_M else "FAIL"
         if name == "live":  # a fixed budget: it trails the moving jaw, settles when it stops
             at_rest = sum(f.diagnostics.converged for f in got)
-            status = (f"fixed budget of {args.live_budget} CG iterations: {at_rest}/{len(got)} "
-                      "frames at rest while chewing")
+            status = (f"fixed budget of {sim.live_newton} Newton steps, {args.live_budget} CG iterations: "
+                      f"{at_rest}/{len(got)} frames at rest while chewing")
         elif not done:
             status = f"did not reach rest in {args.cap_s:g} s ({len(got)} frames tried)"
         say(f"  {name:14s} frames {len(got):3d}  median {np.median(wall) * 1e3:9.1f} ms  worst "
@@ -122,7 +123,7 @@ def _live_settling(model, poses, args, say):
         d = sim.step(hold).diagnostics
         if d.residual_n < args.tol:
             say(f"  live: jaw stopped at frame {min(len(poses), 8)}; at rest ({d.residual_n:.1e} N) "
-                  f"after {k} more frames of {args.live_budget} CG iterations")
+                  f"after {k} more frames of {sim.live_newton} Newton steps, {args.live_budget} CG iterations")
             return
     say(f"  live: not at rest 30 frames after the jaw stopped ({d.residual_n:.1e} N)")
 

@@ -2,9 +2,12 @@
 
 Solvers by name:
 - "newton" (default): the fast static solver (``solver_newton``), to tolerance each frame;
-- "live": the same with a fixed work budget per frame (``live_budget`` CG iterations), for the
-  display: it reports its residual and reaches the tolerance within a few frames once the jaw
-  stops, because each frame starts where the last one ended;
+- "live": the same with a fixed work budget per frame, for the display: at most ``live_newton``
+  Newton steps (each one Hessian assembly and a line search) and ``live_budget`` CG iterations
+  in all. It reports its residual and reaches the tolerance within a few frames once the jaw
+  stops, because each frame starts where the last one ended. Capping the CG iterations alone
+  left the frames that needed a third or fourth Newton step (Hessian and line search) over the
+  33 ms of a 30 fps frame at 5k nodes (worst 41 ms against 31 ms with two steps, measured);
 - "rk4", "midpoint", "euler": the paper's explicit integrators with "tuned" damping;
   "rk4-paper" etc. with the paper's per-node critical damping.
 
@@ -70,14 +73,17 @@ class SkinSimulator:
     """Steps a ``SkinModel`` through poses. See the module docstring for the solvers."""
 
     def __init__(self, model: SkinModel, solver: str = "newton", tol_n: float = 1e-5,
-                 live_budget: int = 20, clock=None, extrapolate: bool = True,
-                 **solver_options):
+                 live_budget: int = 30, clock=None, extrapolate: bool = True,
+                 live_newton: int = 2, **solver_options):
         self.model = model
         self.solver_name = solver
         self.tol_n = tol_n
         self.live_budget = live_budget
+        self.live_newton = live_newton
         self.clock = clock
         self._settler = NewtonSolver(model, tol_n=min(tol_n, 1e-7), max_iter=100)
+        if solver == "live":
+            solver_options = {"max_iter": live_newton, **solver_options}
         self.solver = (self._settler if solver == "newton" and not solver_options
                        else make_solver(model, solver, tol_n, **solver_options))
         rest_pose = JawPose()
