@@ -199,13 +199,20 @@ def envelope_extremes(h_max=None):
 EXTREMES = {"open": envelope_extremes(), "chewing": envelope_extremes(CHEWING_MAX_HINGE_RAD)}
 
 
+@pytest.fixture(scope="module")
+def faces(face):
+    return {900: face, 5000: Face.default(5000)}
+
+
+@pytest.mark.parametrize("n_nodes", [900, 5000])
 @pytest.mark.parametrize("mode", ["open", "chewing"])
 @pytest.mark.parametrize("name", list(EXTREMES["open"]))
-def test_skin_stays_connected_over_the_envelope(face, mode, name):
+def test_skin_stays_connected_over_the_envelope(faces, n_nodes, mode, name):
     """From rest to each extreme of the envelope in small steps (half a degree of hinge or
     0.25 mm of translation each): every frame converges, no skin spring beyond the stated
-    stretch, no triangle turned over."""
-    model = SkinModel(face, mode)
+    stretch, no triangle turned over. At 900 and 5k nodes; finer faces fold at wide opening
+    (10k from 28 degrees, 20k from 20: see animajaw.skin.params)."""
+    model = SkinModel(faces[n_nodes], mode)
     target = EXTREMES[mode][name]
     assert PHYSIOLOGICAL.contains(target, tol=1e-9)
     if mode == "open" and name.startswith("widest"):

@@ -27,8 +27,20 @@ coupled translation, protrusion, lateral shift at half opening) at 900 and 5k no
 tests/test_skin_physics.py). The optional bending term, "flap" springs across every
 interior edge joining the two opposite vertices (``bend_stiffness_n_m`` > 0, e.g. 20 N/m), is
 off by default: it did not change the tested range and costs 60% more time per frame
-(measured: 47 against 29 ms at 5k nodes). With or without it the envelope's corner of full
-opening *with* full lateral shift still folds, from 29-32 degrees at 5k nodes (measured). The generated shape is therefore not exactly the
+(measured: 47 against 29 ms at 5k nodes). With or without it, full
+opening combined with the full +-10 mm lateral shift folded at the mouth corners from 34-35
+degrees at 5k nodes; the envelope's lateral bounds now narrow with opening (+-4 mm at 37 degrees,
+``kinematics.envelope.PHYSIOLOGICAL``), and the whole envelope holds at 900 and 5k nodes
+(tested). Finer faces fold at wide opening: 10k nodes from 28.5 degrees of hinge, 20k from 20
+(measured, open mode; chewing mode at 20k from 12.5). The cause is the kinematic inner layer
+itself: an anchor partly carried by the jaw turns by its weight times the hinge angle, so where
+the weight changes (the blend under the chin and at the jaw line, |grad w| ~ 20-30 /m) the
+anchors' layer is strained by about |grad w| x angle x distance to the hinge, O(1) at full
+opening (anchor edges compressed to 5% and stretched 8x at 28 degrees at 10k nodes, 28% and 1.9x
+at 900); small skin nodes have small anchor springs and follow it into folds. Neither the bending
+term, stiffer anchors (8e6: from 27.5 degrees), smoothed anchor normals, nor a narrower blend
+(a rigid chin: from 18.5 degrees) cured it; a wider blend (0.07-0.09 m) does at 10k but leaves
+the chin carried at only ~60 % of the jaw's motion (measured). The generated shape is therefore not exactly the
 rest state: the simulator first settles the rest pose (the skin moves about 2 mm towards its
 anchors).
 """
