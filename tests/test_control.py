@@ -321,3 +321,16 @@ def test_a_stall_longer_than_the_watchdog_stops_the_run(tmp_path, monkeypatch):
     assert "bus watchdog (100 ms)" in result.message
     # the emulated servo did stop itself: its watchdog expired
     assert setup.virtual_bus.servo_any(1).table.get("bus_watchdog") in (-1, 0)
+
+
+def test_channels_a_rig_cannot_move_are_counted_apart_from_envelope_clamps(tmp_path):
+    """A hinge-only rig drops the chewing motion's translation every tick: those are counted as
+    unrealised (with their channels), not as envelope interventions, which count exactly the
+    clamps and rate limits recorded in the telemetry."""
+    rig, setup, result, tel, traj = _run(tmp_path, "hinge-xm430", motion=("chew", ["cycles=2"]))
+    recorded = [i for t in tel.ticks for i in t["interventions"]]
+    dropped = [i for i in recorded if i.split(" ")[0].endswith(":unrealised")]
+    assert result.stats["unrealised"] == len(dropped) > len(tel.ticks) // 2
+    assert result.stats["interventions"] == len(recorded) - len(dropped)
+    assert set(result.stats["unrealised_channels"]) == {i.split(":")[1] for i in dropped}
+    assert {"lateral_m", "path_m"} <= set(result.stats["unrealised_channels"])

@@ -115,9 +115,13 @@ def report(setup, result) -> int:
     stats = result.stats
     where = f"telemetry: {setup.telemetry_path}"
     if result.exit_code == 0:
+        dropped = ""
+        if stats.get("unrealised", 0):
+            dropped = (f" ({stats['unrealised']} commands on channels the rig cannot move dropped: "
+                       f"{', '.join(stats.get('unrealised_channels', []))})")
         print(f"{result.message}: {stats.get('ticks', 0)} ticks, {stats.get('overruns', 0)} overruns, "
               f"{stats.get('stale_reads', 0)} stale reads, {stats.get('interventions', 0)} envelope "
-              f"interventions; {where}")
+              f"interventions{dropped}; {where}")
     else:
         print(f"animajaw run: {result.message}; {where}", file=sys.stderr)
     return result.exit_code

@@ -68,7 +68,9 @@ class LoopStats:
     stale_reads: int = 0
     retries: int = 0
     fallback_reads: int = 0
-    interventions: int = 0
+    interventions: int = 0  # limits that changed a command (clamps, rate limits)
+    unrealised: int = 0  # commanded motion on channels the rig cannot move, dropped
+    unrealised_channels: list = field(default_factory=list)
     max_late_s: float = 0.0
     stale_by_servo: dict = field(default_factory=dict)
 
@@ -176,7 +178,13 @@ class ControlLoop:
         period = self.config.period_s
         start = self.clock.now_s()
         wanted, cmd = self._command(k, t_traj)
-        self.stats.interventions += len(cmd.interventions)
+        for i in cmd.interventions:
+            if i.limit == "unrealised":
+                self.stats.unrealised += 1
+                if i.channel not in self.stats.unrealised_channels:
+                    self.stats.unrealised_channels.append(i.channel)
+            else:
+                self.stats.interventions += 1
         self._check_silence()
         self._last_packet_s = self.clock.now_s()
         self.bus.write_goals(cmd.goal_ticks)
