@@ -158,3 +158,6 @@ def test_overlay_shows_time_pose_loop_rate_and_faults(states):
     text = overlay_text(FrameInfo(0.0, "commanded"), SkinState(pose, opened.skin_m, {}, "open"))
     assert "x  +1.2" in text and "y  -3.0" in text and "throat up  +4.0" in text
     assert "loop" not in text  # unknown rate: no line
+    assert "folded" not in text
+    folded = overlay_text(FrameInfo(0.0, "commanded"), SkinState(pose, opened.skin_m, {}, "open", 7))
+    assert "skin folded: 7 triangles turned over" in folded

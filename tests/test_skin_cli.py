@@ -27,8 +27,10 @@ def test_simulate_writes_a_rest_state_anyone_can_check(tmp_path, solver, capsys)
     code = main(["simulate", "chewing", "--nodes", "700", "--frames", "5", "--solver", solver,
                  "--out", str(out)])
     assert code == 0
-    assert "5 frames" in capsys.readouterr().out
+    printed = capsys.readouterr()
+    assert "5 frames" in printed.out and "folded" not in printed.err
     data = np.load(out)
+    assert (data["diag_folded"] == 0).all()
     n = int(data["n_skin"])
     pos = data["positions_m"]
     assert pos.shape == (5, 2 * n, 3)

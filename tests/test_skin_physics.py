@@ -233,6 +233,27 @@ def test_skin_stays_connected_over_the_envelope(faces, n_nodes, mode, name):
     assert worst > 1.05  # the skin was really strained
 
 
+def test_folds_are_counted_in_the_diagnostics():
+    """A skin made to fold (no pre-tension, a short jaw blend: it buckles at wide opening)
+    reports its turned-over triangles, as many as an independent count of normals turned
+    more than 90 degrees from the rest state; the connected skin before it reports none."""
+    from animajaw.skin.params import SkinParams
+
+    model = SkinModel(Face.default(900, params=SkinParams(pretension_ratio=1.0, jaw_blend_radius_m=0.02)),
+                      "open")
+    sim = SkinSimulator(model, "newton", tol_n=TOL_N)
+    tri = model.face.triangles
+    rest_n = triangle_normals(sim.rest_m[: model.n_skin], tri)
+    counts = []
+    for k in range(1, 75):
+        frame = sim.step(JawPose(np.deg2rad(0.5 * k)))
+        now_n = triangle_normals(frame.positions_m[: model.n_skin], tri)
+        independent = int(np.sum(np.einsum("ij,ij->i", rest_n, now_n) <= 0))
+        assert frame.diagnostics.folded == independent
+        counts.append(independent)
+    assert counts[0] == 0 and max(counts) > 0
+
+
 def test_closed_mouth_stays_closed_at_rest(opening):
     """Lips solved (open mode): the settled rest state keeps the lips as generated, 0.5 mm
     apart in the middle (the pre-tension pulled them 3.5 mm apart before it was relieved on

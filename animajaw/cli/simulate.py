@@ -6,6 +6,7 @@ diagnostics and the spring network (see ``animajaw.skin.results_io``).
 
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
@@ -90,6 +91,14 @@ def run(args) -> int:
           f"max residual {res.max():.2e} N, max stretch "
           f"{max(f.diagnostics.max_stretch for f in frames):.3f}, max lip gap "
           f"{max(f.diagnostics.lip_gap_m for f in frames) * 1e3:.2f} mm")
+    folded = [i for i, f in enumerate(frames) if f.diagnostics.folded]
+    if folded:
+        worst = max(frames, key=lambda f: f.diagnostics.folded)
+        print(f"animajaw simulate: warning: the skin folded (triangles turned over) in {len(folded)} of "
+              f"{len(frames)} frames, from frame {folded[0]} (t = {t[folded[0]]:.3f} s, hinge "
+              f"{np.degrees(frames[folded[0]].pose.hinge_rad):.1f} deg), at most {worst.diagnostics.folded} "
+              f"triangles; faces above 5,000 nodes fold at wide opening (see animajaw/skin/params.py)",
+              file=sys.stderr)
     if args.vtu_dir:
         print(save_vtu_series(args.vtu_dir, model, frames, t))
     return 0

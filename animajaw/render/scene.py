@@ -59,7 +59,8 @@ class FrameInfo:
 
 
 def overlay_text(info: FrameInfo, state: SkinState, max_error_mm: float | None = None) -> str:
-    """The overlay's lines: time, pose (hinge deg, translation mm, throat mm), loop rate, faults."""
+    """The overlay's lines: time, pose (hinge deg, translation mm, throat mm), loop rate, faults,
+    and a warning when the skin folded."""
     p = state.pose
     tx, ty, tz = (1e3 * v for v in p.translation_m)
     up, fwd = (1e3 * v for v in p.throat_m)
@@ -75,6 +76,8 @@ def overlay_text(info: FrameInfo, state: SkinState, max_error_mm: float | None =
         lines.append(f"max skin distance {max_error_mm:4.2f} mm")
     if info.faults:
         lines.append(info.faults)
+    if state.folded:
+        lines.append(f"skin folded: {state.folded} triangles turned over")
     if info.extra:
         lines.append(info.extra)
     return "\n".join(lines)

@@ -25,13 +25,14 @@ DEFAULT_NODES = 3000
 
 @dataclass(frozen=True)
 class SkinState:
-    """One rendered instant of one source: skin (n, 3) m, bones {name: (k, 3) m}, the pose and
-    the skin mode used."""
+    """One rendered instant of one source: skin (n, 3) m, bones {name: (k, 3) m}, the pose, the
+    skin mode used and how many skin triangles are turned over (0: connected)."""
 
     pose: JawPose
     skin_m: np.ndarray
     bones_m: dict
     mode: str
+    folded: int = 0
 
 
 class FaceModels:
@@ -84,7 +85,8 @@ class SkinStream:
         frame = sim.step(pose)
         self.last_diagnostics = frame.diagnostics
         n = sim.model.n_skin
-        return SkinState(pose, frame.positions_m[:n], sim.model.bone_positions(pose), mode)
+        return SkinState(pose, frame.positions_m[:n], sim.model.bone_positions(pose), mode,
+                         frame.diagnostics.folded)
 
     def rest(self) -> SkinState:
         """The settled rest state (no step taken)."""

@@ -11,7 +11,7 @@ Arrays of the .npz (n skin nodes, F frames, m springs; points are skin nodes the
   spring_a, spring_b (m,) point indices of both ends; spring_rest_m, spring_k_n_m (m,)
   spring_kind (m,)        index into spring_kind_names
   diag_<name> (F,)        iterations, inner, residual_n, kinetic_j, energy_j, max_stretch,
-                          lip_gap_m, wall_s, converged
+                          lip_gap_m, wall_s, converged, folded (triangles turned over)
   bone_<name>_points_m (F, k, 3), bone_<name>_triangles (T, 3)
   solver, mode, tol_n, description (strings / scalars)
 Re-check a frame: f = sum over springs of -k (|l| - r) l / |l| at a (and minus at b), with

@@ -37,7 +37,9 @@ class FrameDiagnostics:
     iterations or force evaluations; residual_n: max |f| on a free node (N); kinetic_j (J; 0
     for static solvers); energy_j: elastic energy (J); max_stretch: largest skin-skin spring
     length / initial length; lip_gap_m: widening of the mouth slit (m); wall_s: seconds
-    (NaN without a clock); converged: residual under the tolerance."""
+    (NaN without a clock); converged: residual under the tolerance; folded: skin triangles
+    turned over (normal more than 90 degrees from the settled rest state's; 0 when the skin
+    is connected)."""
 
     iterations: int
     inner: int
@@ -48,6 +50,7 @@ class FrameDiagnostics:
     lip_gap_m: float
     wall_s: float
     converged: bool
+    folded: int = 0
 
 
 @dataclass(frozen=True)
@@ -91,6 +94,7 @@ class SkinSimulator:
         x_free, _ = self._settler.solve(kin, kin[model.free])
         self._settler.tol_n = tol_n
         self.rest_m = model.compose(kin, x_free)  # the settled rest state
+        self._rest_normals = model.triangle_normals(self.rest_m)
         self._x = x_free
         self._v = np.zeros_like(x_free)
         self._kin = kin
@@ -139,6 +143,8 @@ class SkinSimulator:
             kinetic_j=info.kinetic_j, energy_j=info.energy_j,
             max_stretch=model.max_skin_stretch(full), lip_gap_m=model.lip_gap_m(full, self.rest_m),
             wall_s=wall, converged=info.converged,
+            folded=int(np.count_nonzero(
+                np.einsum("ij,ij->i", self._rest_normals, model.triangle_normals(full)) <= 0.0)),
         )
         return SkinFrame(pose, full, diag)
 
