@@ -8,8 +8,9 @@ import pytest
 from animajaw.cli import main
 
 
-def _forces(data, x):
-    """Sum of the Hooke forces of every spring written in the file (eq. 3 and 4), per point."""
+def _forces(data, x, frame=0):
+    """Sum of the Hooke forces of every spring written in the file (eq. 3 and 4), per point,
+    plus the bending term's when the file has one (its Laplacian, areas and targets)."""
     a, b = data["spring_a"], data["spring_b"]
     r, k = data["spring_rest_m"], data["spring_k_n_m"]
     d = x[a] - x[b]
@@ -18,6 +19,14 @@ def _forces(data, x):
     out = np.zeros_like(x)
     np.add.at(out, a, f)
     np.add.at(out, b, -f)
+    if float(data["bend_modulus_n_m"]) > 0:
+        import scipy.sparse as sp
+
+        n = int(data["n_skin"])
+        lap = sp.coo_matrix((data["bend_laplacian_val"], (data["bend_laplacian_row"], data["bend_laplacian_col"])),
+                            shape=(n, n)).tocsr()
+        r = lap @ (x[:n] - x[n:]) - data["bend_target"][frame]
+        out[:n] -= float(data["bend_modulus_n_m"]) * (lap.T @ (r / data["bend_area_m2"][:, None]))
     return out
 
 
@@ -38,7 +47,7 @@ def test_simulate_writes_a_rest_state_anyone_can_check(tmp_path, solver, capsys)
     free = ~data["kinematic"]
     tol = float(data["tol_n"])
     for i in range(5):
-        f = _forces(data, pos[i])
+        f = _forces(data, pos[i], i)
         assert np.linalg.norm(f[free], axis=1).max() < tol
         assert data["diag_residual_n"][i] < tol
     # the jaw really moved the lower inner layer between the first and last frames
@@ -46,6 +55,24 @@ def test_simulate_writes_a_rest_state_anyone_can_check(tmp_path, solver, capsys)
     assert moved.max() > 1e-3
     assert data["bone_lower_teeth_points_m"].shape[0] == 5
     assert set(data["spring_kind_names"]) >= {"neighbour", "anchor", "neighbour_anchor"}
+
+
+def test_simulate_with_bending_writes_what_the_check_needs(tmp_path, capsys):
+    out = tmp_path / "bend.npz"
+    code = main(["simulate", "chewing", "--nodes", "700", "--frames", "4", "--bend-modulus", "7e-4",
+                 "--out", str(out)])
+    assert code == 0
+    data = np.load(out)
+    pos, free, tol = data["positions_m"], ~data["kinematic"], float(data["tol_n"])
+    assert float(data["bend_modulus_n_m"]) == 7e-4
+    for i in range(4):
+        assert np.linalg.norm(_forces(data, pos[i], i)[free], axis=1).max() < tol
+    # the springs alone are not at rest there: the bending forces are part of the balance
+    springs_only = dict(data)
+    springs_only["bend_modulus_n_m"] = np.array(0.0)
+    assert np.linalg.norm(_forces(springs_only, pos[-1])[free], axis=1).max() > 10 * tol
+    assert main(["simulate", "chewing", "--bend-modulus", "-1", "--out", str(tmp_path / "x.npz")]) == 2
+    assert "--bend-modulus" in capsys.readouterr().err
 
 
 def test_simulate_rejects_an_unknown_trajectory(tmp_path, capsys):

@@ -40,6 +40,17 @@ def opening(face):
     return SkinModel(face, "open")
 
 
+#: the bending modulus the tests use (skin about 2 mm thick, E about 1 MPa)
+BEND_N_M = 7e-4
+
+
+@pytest.fixture(scope="module")
+def bending():
+    from animajaw.skin.params import SkinParams
+
+    return SkinModel(Face.default(900, params=SkinParams(bend_modulus_n_m=BEND_N_M)), "open")
+
+
 def _perturbed(model, seed=0):
     x = model.kinematic_positions(JawPose(0.15, (0.001, -0.002, 0.003)))
     rng = np.random.default_rng(seed)
@@ -47,7 +58,9 @@ def _perturbed(model, seed=0):
     return x
 
 
-def test_forces_are_minus_the_energy_gradient(opening):
+@pytest.mark.parametrize("which", ["opening", "bending"])
+def test_forces_are_minus_the_energy_gradient(which, request):
+    opening = request.getfixturevalue(which)
     sys_, x = opening.system, _perturbed(opening)
     force = sys_.forces(x)
     rng = np.random.default_rng(1)
@@ -61,7 +74,9 @@ def test_forces_are_minus_the_energy_gradient(opening):
             assert force[i, c] == pytest.approx(-grad, abs=1e-6 * max(1.0, abs(grad)))
 
 
-def test_hessian_matches_finite_differences_of_the_force(opening):
+@pytest.mark.parametrize("which", ["opening", "bending"])
+def test_hessian_matches_finite_differences_of_the_force(which, request):
+    opening = request.getfixturevalue(which)
     sys_, x = opening.system, _perturbed(opening, 2)
     v = np.random.default_rng(3).normal(size=3 * opening.n_free)
     h = 1e-7
@@ -74,6 +89,35 @@ def test_hessian_matches_finite_differences_of_the_force(opening):
     # the projected Hessian is positive definite
     hp = sys_.hessian(x, project=True).toarray()
     np.linalg.cholesky(hp)  # raises LinAlgError unless positive definite
+
+
+def test_bending_costs_nothing_at_the_generated_shape_or_under_a_rigid_motion(bending):
+    """The bending term alone (springs subtracted) is zero for the generated skin and its
+    inner layer, and stays zero when both are turned and moved rigidly; a wrinkle costs more
+    the shorter its wavelength (the fourth power, where springs offer nothing)."""
+    bend = bending.system.bending
+    face = bending.face
+    x = np.vstack([face.points_m, face.anchors_m])
+    n = bending.n_skin
+
+    def bend_energy(xa):
+        return bend.energy(bend.residual(xa[:n] - xa[n:], xa[n:]))
+
+    assert bend_energy(x) == pytest.approx(0.0, abs=1e-15)
+    c, s_ = np.cos(0.7), np.sin(0.7)
+    rot = np.array([[1, 0, 0], [0, c, -s_], [0, s_, c]]) @ np.array([[c, 0, s_], [0, 1, 0], [-s_, 0, c]])
+    moved = x @ rot.T + [0.01, -0.02, 0.03]
+    assert bend_energy(moved) == pytest.approx(0.0, abs=1e-12)
+    # a sinusoidal ripple of the skin (front-back, along the face's height) at two wavelengths
+    # of the same amplitude: the energy goes as the fourth power of the wavenumber (16x for
+    # half the wavelength in the continuum; 10.6x measured at 900 nodes, 4 cm = 6 edges)
+    y = face.points_m[:, 1]
+    energies = []
+    for wavelength in (0.08, 0.04):
+        bumped = x.copy()
+        bumped[:n, 2] += 1e-4 * np.sin(2 * np.pi * y / wavelength)
+        energies.append(bend_energy(bumped))
+    assert energies[0] > 0 and 8.0 < energies[1] / energies[0] < 20.0
 
 
 def _one_spring(k=50.0, m=0.01, rest=0.02):
@@ -252,6 +296,29 @@ def test_folds_are_counted_in_the_diagnostics():
         assert frame.diagnostics.folded == independent
         counts.append(independent)
     assert counts[0] == 0 and max(counts) > 0
+
+
+def test_bending_keeps_a_fine_face_from_folding_at_wide_opening():
+    """At 10k nodes the springs alone fold before the widest opening (the finer the mesh the
+    weaker each node's anchors against grid-scale wrinkles); the bending term keeps it
+    connected to the end, every frame converged."""
+    from animajaw.skin.params import SkinParams
+
+    target = EXTREMES["open"]["widest-retruded"]
+    steps = 37
+    first_fold = {}
+    for modulus in (0.0, BEND_N_M):
+        model = SkinModel(Face.default(10000, params=SkinParams(bend_modulus_n_m=modulus)), "open")
+        sim = SkinSimulator(model, "newton", tol_n=TOL_N)
+        first_fold[modulus] = None
+        for k in range(1, steps + 1):
+            f = k / steps
+            d = sim.step(JawPose(f * target.hinge_rad, tuple(f * np.array(target.translation_m)))).diagnostics
+            assert d.converged, (modulus, k, d)
+            if d.folded:
+                first_fold[modulus] = k
+                break
+    assert first_fold[0.0] is not None and first_fold[BEND_N_M] is None
 
 
 def test_closed_mouth_stays_closed_at_rest(opening):

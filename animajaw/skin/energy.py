@@ -1,4 +1,5 @@
-"""Energy, forces and the sparse Hessian of a spring network over its free nodes (vectorised).
+"""Energy, forces and the sparse Hessian of a spring network over its free nodes (vectorised),
+optionally with a bending term (:class:`Bending`, off by default: the paper's springs alone).
 
 For a spring joining points a and b with l = x_a - x_b, rest length r and stiffness k:
 
@@ -57,6 +58,21 @@ class SpringSystem:
         # incidence^T: (n_free, m); force on free nodes = -G^T-weighted sum of spring vectors
         self._incidence_t = sp.csr_matrix((vals, (cols, rows)), shape=(self.n_free, m))
         self._build_pattern()
+        self.n_skin = network.n_skin
+        self._bend = None
+
+    @property
+    def bending(self) -> "Bending | None":
+        return self._bend
+
+    def set_bending(self, bending: "Bending | None") -> None:
+        """Add a bending energy (see :class:`Bending`) to the springs'; None removes it."""
+        self._bend = bending
+        if bending is not None:
+            q = bending.q
+            qff = q[self.free][:, self.free].tocsr()
+            self._bend_qff = qff
+            self._bend_q3 = sp.kron(qff, sp.identity(3), format="bsr")
 
     # -- pattern --------------------------------------------------------------------------
     def _build_pattern(self):
@@ -87,17 +103,17 @@ class SpringSystem:
         length = np.sqrt(np.einsum("ij,ij->i", d, d))
         return d, np.maximum(length, _EPS_M)
 
+    def _offsets(self, x_all):
+        n = self.n_skin
+        return x_all[:n] - x_all[n:2 * n]
+
     def energy(self, x_all: np.ndarray) -> float:
-        """Elastic energy (J) of the active springs."""
-        _, length = self._geometry(x_all)
-        e = length - self.rest
-        return float(0.5 * np.einsum("i,i,i->", self.k, e, e))
+        """Elastic energy (J) of the active springs (and the bending term, if set)."""
+        return self.energy_and_forces(x_all)[0]
 
     def forces(self, x_all: np.ndarray) -> np.ndarray:
-        """Spring forces on the free nodes, (n_free, 3) N (eq. 4)."""
-        d, length = self._geometry(x_all)
-        w = (self.k * (length - self.rest) / length)[:, None] * d
-        return -(self._incidence_t @ w)
+        """Forces on the free nodes, (n_free, 3) N (eq. 4, plus bending if set)."""
+        return self.energy_and_forces(x_all)[1]
 
     def energy_and_forces(self, x_all: np.ndarray, keep_geometry: bool = False):
         """(energy J, forces (n_free, 3) N); with keep_geometry also the spring vectors and
@@ -106,9 +122,15 @@ class SpringSystem:
         e = length - self.rest
         w = (self.k * e / length)[:, None] * d
         energy = float(0.5 * np.einsum("i,i,i->", self.k, e, e))
+        force = -(self._incidence_t @ w)
+        off = None
+        if self._bend is not None:
+            off = self._bend.residual(self._offsets(x_all), x_all[self.n_skin:2 * self.n_skin])
+            energy += self._bend.energy(off)
+            force -= self._bend.gradient(off)[self.free]
         if keep_geometry:
-            return energy, -(self._incidence_t @ w), (d, length)
-        return energy, -(self._incidence_t @ w)
+            return energy, force, (d, length, off)
+        return energy, force
 
     def energy_change(self, geometry_old, geometry_new) -> float:
         """E(new) - E(old) (J) from the (vectors, lengths) that ``energy_and_forces`` kept at
@@ -116,11 +138,14 @@ class SpringSystem:
         lowers the energy by less than the rounding of the total (1e-18 against 1e-14 J at
         900 nodes, measured), which a line search on totals cannot see.
         dl = (|l'|^2 - |l|^2) / (|l'| + |l|), dE = k/2 dl (|l'| + |l| - 2 r) per spring."""
-        d0, l0 = geometry_old
-        d1, l1 = geometry_new
+        d0, l0, o0 = geometry_old
+        d1, l1, o1 = geometry_new
         dd = d1 - d0
         dl = np.einsum("ij,ij->i", dd, d0 + d1) / (l0 + l1)
-        return float(0.5 * np.einsum("i,i,i->", self.k, dl, l0 + l1 - 2.0 * self.rest))
+        change = float(0.5 * np.einsum("i,i,i->", self.k, dl, l0 + l1 - 2.0 * self.rest))
+        if self._bend is not None:  # the quadratic term's change, without subtracting totals
+            change += self._bend.energy_change(o0, o1)
+        return change
 
     def stretch(self, x_all: np.ndarray, rest_override=None) -> np.ndarray:
         """Length / rest length of each active spring."""
@@ -132,7 +157,7 @@ class SpringSystem:
 
         project=True clamps the transverse term of compressed springs at 0 (PSD blocks).
         geometry: the (vectors, lengths) that ``energy_and_forces`` kept at ``x_all``."""
-        d, length = self._geometry(x_all) if geometry is None else geometry
+        d, length = self._geometry(x_all) if geometry is None else geometry[:2]
         ut = (d / length[:, None]).T.copy()  # (3, m): contiguous rows are faster here
         t = 1.0 - self.rest / length
         if project:
@@ -154,7 +179,8 @@ class SpringSystem:
         # C order: a Fortran-ordered data array makes every BSR product copy it first
         data = np.ascontiguousarray((self._scatter @ six.T)[:, _SYM_TO_FULL]).reshape(-1, 3, 3)
         n3 = 3 * self.n_free
-        return sp.bsr_matrix((data, self._block_cols, self._indptr), shape=(n3, n3))
+        h = sp.bsr_matrix((data, self._block_cols, self._indptr), shape=(n3, n3))
+        return h if self._bend is None else (h + self._bend_q3).tobsr(blocksize=(3, 3))
 
     def scalar_stiffness(self, x_all: np.ndarray) -> sp.csr_matrix:
         """The isotropic part of the Hessian: (n_free, n_free) SPD, one weight per spring, the
@@ -171,11 +197,74 @@ class SpringSystem:
         cols = np.concatenate([fa[fa >= 0], fb[fb >= 0], fb[both], fa[both]])
         vals = np.concatenate([w[fa >= 0], w[fb >= 0], -w[both], -w[both]])
         n = self.n_free
-        return sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
+        out = sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
+        return out if self._bend is None else (out + self._bend_qff).tocsr()
 
     def node_stiffness(self) -> np.ndarray:
         """Sum of the stiffnesses of the springs at each free node, (n_free,) N/m."""
         out = np.zeros(self.n_free)
         np.add.at(out, self.fa[self.fa >= 0], self.k[self.fa >= 0])
         np.add.at(out, self.fb[self.fb >= 0], self.k[self.fb >= 0])
+        if self._bend is not None:
+            out += self._bend_qff.diagonal()
         return out
+
+
+class Bending:
+    """Bending of the skin relative to its inner layer: with d = skin node - its own anchor
+    (n, 3), lap = A^-1 L (L the cotangent Laplacian of the generated skin, A the vertex areas),
+
+        E = D/2 sum_i A_i |lap(d)_i - R_i lap(d_rest)_i|^2,
+
+    R_i the rotation of node i's inner layer (the polar factor of its anchors' one-ring against
+    the rest one-ring, computed once per kinematic state). E is zero at the generated shape and
+    under any rigid motion of a neighbourhood with its anchors; it grows as the fourth power of
+    the wavenumber of a wrinkle, which the springs (no bending stiffness) cannot resist on fine
+    meshes. Its Hessian D L^T A^-1 L is constant."""
+
+    def __init__(self, lap: sp.csr_matrix, area: np.ndarray, offsets_rest: np.ndarray,
+                 anchors_rest: np.ndarray, edges: np.ndarray, modulus: float):
+        self.lap = sp.csr_matrix(lap)
+        self.lap_t = self.lap.T.tocsr()
+        self.area = np.asarray(area, dtype=float)
+        self.modulus = float(modulus)
+        self.q = (self.modulus * (self.lap_t @ sp.diags(1.0 / self.area) @ self.lap)).tocsr()
+        self.target_rest = (self.lap @ offsets_rest) / self.area[:, None]  # lap(d_rest), (n, 3)
+        e = np.asarray(edges)
+        self._ei = np.concatenate([e[:, 0], e[:, 1]])
+        self._ej = np.concatenate([e[:, 1], e[:, 0]])
+        self._rest_edges = anchors_rest[self._ej] - anchors_rest[self._ei]
+        n = len(area)
+        self._gather = sp.csr_matrix((np.ones(self._ei.size), (self._ei, np.arange(self._ei.size))),
+                                     shape=(n, self._ei.size))
+        self._anchors = None
+        self._target = None
+
+    def targets(self, anchors: np.ndarray) -> np.ndarray:
+        """A_i R_i lap(d_rest)_i (n, 3) for the anchors' current positions (cached)."""
+        if self._anchors is not None and np.array_equal(anchors, self._anchors):
+            return self._target
+        cur = anchors[self._ej] - anchors[self._ei]
+        outer = np.einsum("ei,ej->eij", cur, self._rest_edges).reshape(-1, 9)
+        cov = (self._gather @ outer).reshape(-1, 3, 3)
+        u, _, vt = np.linalg.svd(cov)
+        det = np.linalg.det(u @ vt)
+        u[:, :, 2] *= np.where(det < 0, -1.0, 1.0)[:, None]
+        rot = u @ vt
+        self._anchors = anchors.copy()
+        self._target = self.area[:, None] * np.einsum("nij,nj->ni", rot, self.target_rest)
+        return self._target
+
+    def residual(self, offsets: np.ndarray, anchors: np.ndarray) -> np.ndarray:
+        """r = L d - A R lap(d_rest), (n, 3)."""
+        return self.lap @ offsets - self.targets(anchors)
+
+    def energy(self, r: np.ndarray) -> float:
+        return float(0.5 * self.modulus * np.einsum("ij,ij,i->", r, r, 1.0 / self.area))
+
+    def gradient(self, r: np.ndarray) -> np.ndarray:
+        """dE/dd (n, 3): D L^T A^-1 r (the force on the skin nodes is minus this)."""
+        return self.modulus * (self.lap_t @ (r / self.area[:, None]))
+
+    def energy_change(self, r0: np.ndarray, r1: np.ndarray) -> float:
+        return float(0.5 * self.modulus * np.einsum("ij,ij,i->", r1 - r0, r1 + r0, 1.0 / self.area))

@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from animajaw.skin import regions as R
@@ -28,6 +29,24 @@ def triangle_normals(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     """(F, 3) area-weighted (unnormalised, length = 2 x area) triangle normals."""
     p = points[triangles]
     return np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+
+
+def cotangent_laplacian(points: np.ndarray, triangles: np.ndarray) -> sp.csr_matrix:
+    """The cotangent Laplacian L (n, n) of the surface (L 1 = 0, positive semi-definite):
+    weights 1/2 (cot alpha + cot beta) per edge, negative ones (obtuse triangles) clipped at 0."""
+    n = len(points)
+    p = points[triangles]
+    rows, cols, vals = [], [], []
+    for k in range(3):  # the angle at corner k weighs the opposite edge
+        i, j = triangles[:, (k + 1) % 3], triangles[:, (k + 2) % 3]
+        u, v = p[:, (k + 1) % 3] - p[:, k], p[:, (k + 2) % 3] - p[:, k]
+        cot = np.einsum("ij,ij->i", u, v) / np.maximum(np.linalg.norm(np.cross(u, v), axis=1), 1e-18)
+        rows.append(i)
+        cols.append(j)
+        vals.append(0.5 * np.maximum(cot, 0.0))
+    off = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+    off = (off + off.T).tocsr()
+    return (sp.diags(np.asarray(off.sum(axis=1)).ravel()) - off).tocsr()
 
 
 def vertex_normals_and_areas(points: np.ndarray, triangles: np.ndarray):

@@ -89,6 +89,12 @@ class SkinModel:
         self.free = np.flatnonzero(~kin)
         self.mass_kg = face.params.areal_density_kg_m2 * face.area_m2  # (n,)
         self.system = SpringSystem(self.network, self.free)
+        if face.params.bend_modulus_n_m > 0:
+            from animajaw.skin.energy import Bending
+            from animajaw.skin.face import cotangent_laplacian
+            self.system.set_bending(Bending(cotangent_laplacian(face.points_m, face.triangles), face.area_m2,
+                                            face.points_m - face.anchors_m, face.anchors_m, face.edges,
+                                            face.params.bend_modulus_n_m))
         self._rest_all = np.vstack([face.points_m, face.anchors_m])
         # chewing: anchors near the lower lip follow the lip's rigid body, blended into the jaw
         self._lip_weight = np.zeros(n)

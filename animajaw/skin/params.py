@@ -31,16 +31,21 @@ off by default: it did not change the tested range and costs 60% more time per f
 opening combined with the full +-10 mm lateral shift folded at the mouth corners from 34-35
 degrees at 5k nodes; the envelope's lateral bounds now narrow with opening (+-4 mm at 37 degrees,
 ``kinematics.envelope.PHYSIOLOGICAL``), and the whole envelope holds at 900 and 5k nodes
-(tested). Finer faces fold at wide opening: 10k nodes from 28.5 degrees of hinge, 20k from 20
-(measured, open mode; chewing mode at 20k from 12.5). The cause is the kinematic inner layer
-itself: an anchor partly carried by the jaw turns by its weight times the hinge angle, so where
-the weight changes (the blend under the chin and at the jaw line, |grad w| ~ 20-30 /m) the
-anchors' layer is strained by about |grad w| x angle x distance to the hinge, O(1) at full
-opening (anchor edges compressed to 5% and stretched 8x at 28 degrees at 10k nodes, 28% and 1.9x
-at 900); small skin nodes have small anchor springs and follow it into folds. Neither the bending
-term, stiffer anchors (8e6: from 27.5 degrees), smoothed anchor normals, nor a narrower blend
-(a rigid chin: from 18.5 degrees) cured it; a wider blend (0.07-0.09 m) does at 10k but leaves
-the chin carried at only ~60 % of the jaw's motion (measured). The generated shape is therefore not exactly the
+(tested). Finer faces fold at wide opening: 10k nodes from 30.5 degrees of hinge, 20k from 20
+(measured along the envelope's widest opening, open mode; chewing mode at 20k from 12.5). The
+cause: a membrane of springs has no bending stiffness, so under compression nothing resists a
+wrinkle at the grid scale but the node's own anchor springs, which shrink with the node's area.
+The kinematic inner layer is itself strained where the jaw weight changes (an anchor partly
+carried turns by its weight times the hinge angle: |grad w| ~ 20-30 /m under the chin and at the
+jaw line, anchor edges compressed to 5% and stretched 8x at 28 degrees at 10k nodes), and the
+skin follows it into folds. Neither the flap springs, stiffer anchors (8e6: from 27.5 degrees),
+smoothed anchor normals nor a narrower blend cured it; a wider blend (0.07-0.09 m) does at 10k
+but leaves the chin carried at only 38-53 % of the jaw's motion (72 % now). What cures it is
+bending: ``bend_modulus_n_m`` = 7e-4 (``energy.Bending``) keeps the 10k and 20k faces free of
+folds to the widest opening in open mode (tested at 10k), at about twice the cost per frame; the
+mouth corners, the tips of the slit, then carry the largest stretch (4.1x at 10k, 2.6x at 20k),
+and the chewing mode's sealed lips stretch past 4x from 7 degrees at 20k (measured). It is off
+by default: the paper's spring set alone, validated to 5k nodes. The generated shape is therefore not exactly the
 rest state: the simulator first settles the rest pose (the skin moves about 2 mm towards its
 anchors).
 """
@@ -57,6 +62,10 @@ class SkinParams:
     areal_density_kg_m2: skin mass per area (about 1100 kg/m^3 x 3 mm).
     skin_stiffness_n_m: each skin-skin (neighbour) spring, N/m.
     bend_stiffness_n_m: each flap (bending) spring, N/m; 0 (default) leaves them out.
+    bend_modulus_n_m: bending modulus D (N m) of the skin relative to its inner layer
+        (``energy.Bending``: D/2 int |lap(skin - anchor) - its rotated rest value|^2); 0 (default)
+        is the paper's spring set alone. 7e-4 N m (E about 1 MPa, 2 mm thick) removes the folds
+        of finer faces (measured: see below), at about twice the cost per frame.
     anchor_stiffness_n_m3: own-anchor spring stiffness per unit of the node's area (N/m per m^2).
     neighbour_anchor_stiffness_n_m3: the same for the springs to the neighbours' anchors (shared
         between the node's neighbours).
@@ -73,6 +82,7 @@ class SkinParams:
     areal_density_kg_m2: float = 3.3
     skin_stiffness_n_m: float = 60.0
     bend_stiffness_n_m: float = 0.0
+    bend_modulus_n_m: float = 0.0
     anchor_stiffness_n_m3: float = 4.0e6
     neighbour_anchor_stiffness_n_m3: float = 4.0e6
     lip_corner_stiffness_n_m: float = 20.0

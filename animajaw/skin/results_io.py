@@ -14,8 +14,12 @@ Arrays of the .npz (n skin nodes, F frames, m springs; points are skin nodes the
                           lip_gap_m, wall_s, converged, folded (triangles turned over)
   bone_<name>_points_m (F, k, 3), bone_<name>_triangles (T, 3)
   solver, mode, tol_n, description (strings / scalars)
+  bend_modulus_n_m ()     the bending modulus D (0: springs alone); when D > 0 also
+  bend_laplacian_row/_col/_val, bend_area_m2 (n,), bend_target (F, n, 3): the cotangent
+                          Laplacian L, the vertex areas A and, per frame, t = A R lap(d_rest)
 Re-check a frame: f = sum over springs of -k (|l| - r) l / |l| at a (and minus at b), with
-l = x_a - x_b; the max over free points should be below tol_n.
+l = x_a - x_b; with bending also f_skin -= D L^T ((L d - t) / A), d = skin - own anchor
+(rows of skin nodes); the max over free points should be below tol_n.
 """
 
 from __future__ import annotations
@@ -52,6 +56,13 @@ def save_npz(path, model, frames, t_s, solver: str, tol_n: float) -> Path:
         "solver": np.array(solver), "mode": np.array(model.mode), "tol_n": np.array(tol_n),
         "description": np.array(__doc__),
     }
+    bend = model.system.bending
+    arrays["bend_modulus_n_m"] = np.array(bend.modulus if bend is not None else 0.0)
+    if bend is not None:
+        lap = bend.lap.tocoo()
+        arrays.update(bend_laplacian_row=lap.row, bend_laplacian_col=lap.col, bend_laplacian_val=lap.data,
+                      bend_area_m2=bend.area,
+                      bend_target=np.stack([bend.targets(fr.positions_m[n:]) for fr in frames]))
     for f in fields(FrameDiagnostics):
         arrays[f"diag_{f.name}"] = np.array([getattr(fr.diagnostics, f.name) for fr in frames])
     for bone in model.face.bones:
