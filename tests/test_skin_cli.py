@@ -80,3 +80,29 @@ def test_simulate_rejects_an_unknown_trajectory(tmp_path, capsys):
     assert code == 1
     err = capsys.readouterr().err
     assert "dancing" in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("bend", ["0", "7e-4"])
+def test_bench_skin_prints_every_solver_checked_against_the_reference(bend):
+    """A small `animajaw bench skin` run: each solver's line has its figures, every solver agrees
+    with the 1e-9 N reference within 0.1 mm ("ok"), and the ratios are printed (no timing
+    assertions: the figures depend on the machine)."""
+    import re
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-m", "animajaw", "bench", "skin", "--sizes", "400", "--frames", "4",
+                           "--solvers", "newton,live,rk4", "--explicit-frames", "1", "--cap-s", "20",
+                           "--bend-modulus", bend], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    out = proc.stdout
+    number = r"(\d+(?:\.\d+)?)"
+    for solver in ("newton", "rk4"):
+        m = re.search(rf"^  {solver}\s+frames\s+\d+\s+median\s+{number} ms\s+worst\s+{number} ms.*"
+                      rf"max \|x - x_ref\| {number} mm\s+ok", out, re.M)
+        assert m, (solver, out)
+        assert float(m.group(3)) < 0.1
+    assert re.search(r"^  live\s+frames.*fixed budget of 2 Newton steps, 30 CG iterations", out, re.M)
+    assert re.search(rf"ratio rk4 / newton .* wall {number}x", out)
+    assert re.search(r"live: jaw stopped at frame \d+; at rest", out)
+    assert ("bending modulus" in out) == (bend != "0")

@@ -35,6 +35,8 @@ def add_arguments(parser) -> None:
                         help="time cap per explicit solver and size, seconds")
     parser.add_argument("--live-budget", type=int, default=30,
                         help="CG iterations per live frame (in at most 2 Newton steps)")
+    parser.add_argument("--bend-modulus", type=float, default=0.0, metavar="N_M",
+                        help="skin bending modulus (default 0: the paper's springs alone)")
 
 
 def _chewing_poses(n_frames: int) -> list[JawPose]:
@@ -63,7 +65,9 @@ def _run(sim, poses, cap_s=None):
 
 def _bench_size(n_nodes, solvers, args, poses, say):
     t0 = time.perf_counter()
-    model = SkinModel(Face.default(n_nodes), "chewing")
+    from animajaw.skin.params import SkinParams
+
+    model = SkinModel(Face.default(n_nodes, params=SkinParams(bend_modulus_n_m=args.bend_modulus)), "chewing")
     say(f"\n== {model.n_skin} skin nodes ({model.n_free} free), {len(model.network)} springs, "
           f"{len(poses)} chewing frames; setup {time.perf_counter() - t0:.2f} s")
     ref, _ = _run(SkinSimulator(model, "newton", tol_n=1e-9), poses)
@@ -135,7 +139,8 @@ def run(args, say) -> int:
     poses = _chewing_poses(args.frames)
     say(f"skin bench: rest tolerance max |f| < {args.tol:g} N on every free node, checked "
           f"against a 1e-9 N Newton reference (every node within {AGREEMENT_M * 1e3:g} mm); "
-          f"chewing at 30 fps, max hinge {np.rad2deg(max(p.hinge_rad for p in poses)):.1f} deg")
+          f"chewing at 30 fps, max hinge {np.rad2deg(max(p.hinge_rad for p in poses)):.1f} deg"
+          + (f", bending modulus {args.bend_modulus:g} N m" if args.bend_modulus else ""))
     medians = {}
     for n in sizes:
         rows = _bench_size(n, solvers, args, poses, say)
