@@ -75,13 +75,18 @@ def test_overruns_are_matched_with_the_machine_stalls_that_overlap_them():
 
 
 def test_the_probe_sees_a_stall_of_its_own_process(tmp_path):
-    """The probe's process stopped for 60 ms (SIGSTOP/SIGCONT) reports one stall of at least
-    that length, between the two moments."""
+    """One probe per core, each pinned to its own; one of them stopped for 60 ms
+    (SIGSTOP/SIGCONT) reports one stall of at least that length, between the two moments."""
     import os
     import signal
     import time
 
     with StallProbe(tmp_path, "t") as probe:
+        cores = sorted(os.sched_getaffinity(0))
+        assert len(probe.procs) == len(cores)
+        pinned = sorted(next(iter(os.sched_getaffinity(p.pid))) for p in probe.procs
+                        if len(os.sched_getaffinity(p.pid)) == 1)
+        assert pinned == cores
         time.sleep(0.05)
         before = time.monotonic()
         os.kill(probe.proc.pid, signal.SIGSTOP)
@@ -114,7 +119,7 @@ def test_quick_bench_prints_every_figure():
     jitter = re.findall(rf"period jitter median / p99 / max\s+(?:{NUMBER} / {NUMBER} / {NUMBER} ms|n/a)", out)
     assert len(jitter) == 2
     assert len(re.findall(r"overruns / skipped ticks\s+\d+ / \d+", out)) == 2
-    assert len(re.findall(rf"machine stalls seen by an idle probe\s+\d+ over 3 ms \(\d+ over the {NUMBER} ms "
+    assert len(re.findall(rf"machine stalls seen by idle probes\s+\d+ over 3 ms \(\d+ over the {NUMBER} ms "
                           r"period\), longest [\d.]+ ms; \d+ of the \d+ overruns during one", out)) == 2
     assert len(re.findall(rf"longest gap between tick starts\s+{NUMBER} ms", out)) == 2
     assert len(re.findall(r"tracking error p99 / max\s+\d+ / \d+ ticks", out)) == 2

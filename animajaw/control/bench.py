@@ -15,9 +15,9 @@ take the loop's CPU or GIL), and prints:
    loop asked for twice that rate on a bus with wire-time emulation, and the fraction of the
    wire limit it achieves.
 
-Beside each run an idle probe process (``stallprobe``) sleeps 1 ms at a time and records when
-it was kept off the CPU for more than 3 ms: the machine's own stalls (the kernel, other
-programs, the virtual machine's host). The report says how many of the loop's overruns
+Beside each run an idle probe process per core (``stallprobe``, pinned to it) sleeps 1 ms at a
+time and records when it was kept off the CPU for more than 3 ms: the machine's own stalls (the
+kernel, other programs, the virtual machine's host) on either core. The report says how many of the loop's overruns
 overlapped one of them: an overrun during a machine stall longer than the period is not the
 loop's doing, and no program on that machine can avoid it.
 
@@ -206,28 +206,42 @@ class MachineStalls:
 
 
 class StallProbe:
-    """``python -m animajaw.control.stallprobe`` in a child process while a run lasts."""
+    """``python -m animajaw.control.stallprobe`` in one child process per core (each pinned to
+    its core) while a run lasts; ``result`` merges what they saw."""
 
     def __init__(self, workdir: Path, name: str, threshold_ms: float = 3.0):
-        self.out = workdir / f"{name}-stalls.json"
         self.threshold_ms = threshold_ms
         self.result: MachineStalls | None = None
-        self.proc = subprocess.Popen([sys.executable, "-m", "animajaw.control.stallprobe", str(self.out),
-                                      str(threshold_ms)], stdout=subprocess.PIPE, text=True)
-        ready, _, _ = select.select([self.proc.stdout], [], [], SERVER_START_S)
-        if not ready or self.proc.stdout.readline().strip() != "ready":
-            self.proc.kill()
-            raise AnimajawError("bench loop: the machine-stall probe did not start")
+        cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else [None]
+        self.outs = [workdir / f"{name}-stalls{'' if cpu is None else f'-cpu{cpu}'}.json" for cpu in cpus]
+        self.procs = []
+        for cpu, out in zip(cpus, self.outs):
+            cmd = [sys.executable, "-m", "animajaw.control.stallprobe", str(out), str(threshold_ms)]
+            self.procs.append(subprocess.Popen(cmd + ([] if cpu is None else [str(cpu)]),
+                                               stdout=subprocess.PIPE, text=True))
+        for proc in self.procs:
+            ready, _, _ = select.select([proc.stdout], [], [], SERVER_START_S)
+            if not ready or proc.stdout.readline().strip() != "ready":
+                self.__exit__()
+                raise AnimajawError("bench loop: the machine-stall probe did not start")
+
+    @property
+    def proc(self) -> subprocess.Popen:
+        return self.procs[0]
 
     def __enter__(self):
         return self
 
     def __exit__(self, *exc):
-        _terminate(self.proc)
+        for proc in self.procs:
+            _terminate(proc)
         try:
-            data = json.loads(self.out.read_text())
-            self.result = MachineStalls(int(data["wakeups"]), self.threshold_ms,
-                                        tuple((float(a), float(b)) for a, b in data["stalls"]))
+            wakeups, stalls = 0, []
+            for out in self.outs:
+                data = json.loads(out.read_text())
+                wakeups += int(data["wakeups"])
+                stalls += [(float(a), float(b)) for a, b in data["stalls"]]
+            self.result = MachineStalls(wakeups, self.threshold_ms, tuple(sorted(stalls)))
         except (OSError, ValueError, KeyError, TypeError):
             self.result = None  # the figures then say the probe gave nothing
 

@@ -71,7 +71,7 @@ def _print_loop(say, title: str, f: LoopFigures, watchdog_ms: int) -> None:
         ("tracking error p99 / max", f"{f.tracking_p99_ticks:.0f} / {f.tracking_max_ticks:.0f} ticks"),
         ("CPU per tick: loop process / bus process", f"{f.loop_cpu_ms:.3f} / {f.bus_cpu_ms:.3f} ms"),
         ("overruns / skipped ticks", f"{f.overruns} / {f.skipped}"),
-        ("machine stalls seen by an idle probe", _machine(f)),
+        ("machine stalls seen by idle probes", _machine(f)),
         ("reads retried / stale / fallen back", f"{f.retries} / {f.stale_reads} / {f.fallback_reads}"),
         ("run ended", f"exit {f.exit_code}: {f.message}"),
     ]

@@ -1,9 +1,10 @@
 """A probe of the machine's own scheduling stalls, run beside a benchmark in its own process.
 
-``python -m animajaw.control.stallprobe OUT [THRESHOLD_MS]`` sleeps 1 ms at a time and records
-every wake-up that came more than THRESHOLD_MS (default 3) after the previous one: the process
-was kept off the CPU (by the kernel, other programs or the virtual machine's host) although it
-asked for almost no work. On SIGTERM it writes ``{"wakeups": n, "stalls": [[from_s, to_s], ...]}``
+``python -m animajaw.control.stallprobe OUT [THRESHOLD_MS [CPU]]`` sleeps 1 ms at a time and
+records every wake-up that came more than THRESHOLD_MS (default 3) after the previous one: the
+process was kept off the CPU (by the kernel, other programs or the virtual machine's host)
+although it asked for almost no work. With CPU it runs on that core alone, so one probe per
+core sees a stall of either (one probe catches only the stalls of the core it happens to be on). On SIGTERM it writes ``{"wakeups": n, "stalls": [[from_s, to_s], ...]}``
 to OUT (``time.monotonic`` seconds, the clock of the control loop) and exits. A stall the
 probe sees while the control loop overran is the machine's, not the loop's.
 """
@@ -11,6 +12,7 @@ probe sees while the control loop overran is the machine's, not the loop's.
 from __future__ import annotations
 
 import json
+import os
 import signal
 import sys
 import time
@@ -42,4 +44,6 @@ def probe(out_path: str, threshold_s: float) -> None:
 
 
 if __name__ == "__main__":
+    if len(sys.argv) > 3 and hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {int(sys.argv[3])})
     probe(sys.argv[1], float(sys.argv[2]) / 1e3 if len(sys.argv) > 2 else 3e-3)
