@@ -60,19 +60,36 @@ class SpringSystem:
         self._build_pattern()
         self.n_skin = network.n_skin
         self._bend = None
+        self._const_blocks = None
 
     @property
     def bending(self) -> "Bending | None":
         return self._bend
 
     def set_bending(self, bending: "Bending | None") -> None:
-        """Add a bending energy (see :class:`Bending`) to the springs'; None removes it."""
+        """Add a bending energy (see :class:`Bending`) to the springs'; None removes it. Its
+        constant Hessian joins the block pattern (the union of the springs' blocks and its
+        own), so an assembly stays one sparse product plus a constant."""
         self._bend = bending
-        if bending is not None:
-            q = bending.q
-            qff = q[self.free][:, self.free].tocsr()
-            self._bend_qff = qff
-            self._bend_q3 = sp.kron(qff, sp.identity(3), format="bsr")
+        self._build_pattern()
+        self._const_blocks = None
+        if bending is None:
+            return
+        qff = bending.q[self.free][:, self.free].tocoo()
+        self._bend_qff = qff.tocsr()
+        n = self.n_free
+        spring_keys = self._block_rows * n + self._block_cols
+        union = np.union1d(spring_keys, qff.row.astype(np.int64) * n + qff.col)
+        to_union = np.searchsorted(union, spring_keys)
+        coo = self._scatter.tocoo()
+        self._scatter = sp.csr_matrix((coo.data, (to_union[coo.row], coo.col)), shape=(union.size, coo.shape[1]))
+        const = np.zeros((union.size, 3, 3))
+        const[np.searchsorted(union, qff.row.astype(np.int64) * n + qff.col)] += qff.data[:, None, None] * np.eye(3)
+        self._const_blocks = const
+        self._block_rows, self._block_cols = union // n, union % n
+        self._indptr = np.concatenate([[0], np.cumsum(np.bincount(self._block_rows, minlength=n))])
+        self.n_blocks = union.size
+        self.diagonal_blocks = np.flatnonzero(self._block_rows == self._block_cols)
 
     # -- pattern --------------------------------------------------------------------------
     def _build_pattern(self):
@@ -178,9 +195,10 @@ class SpringSystem:
         six[5] += b
         # C order: a Fortran-ordered data array makes every BSR product copy it first
         data = np.ascontiguousarray((self._scatter @ six.T)[:, _SYM_TO_FULL]).reshape(-1, 3, 3)
+        if self._const_blocks is not None:
+            data += self._const_blocks
         n3 = 3 * self.n_free
-        h = sp.bsr_matrix((data, self._block_cols, self._indptr), shape=(n3, n3))
-        return h if self._bend is None else (h + self._bend_q3).tobsr(blocksize=(3, 3))
+        return sp.bsr_matrix((data, self._block_cols, self._indptr), shape=(n3, n3))
 
     def scalar_stiffness(self, x_all: np.ndarray) -> sp.csr_matrix:
         """The isotropic part of the Hessian: (n_free, n_free) SPD, one weight per spring, the

@@ -148,8 +148,7 @@ class NewtonSolver:
         if self.preconditioner == "laplacian":
             solve = self._scalar.solve
             return lambda r: solve(r.reshape(-1, 3)).ravel()
-        rows = np.repeat(np.arange(len(h.indptr) - 1), np.diff(h.indptr))
-        inv = _inverse_3x3(h.data[np.flatnonzero(h.indices == rows)])
+        inv = _inverse_3x3(h.data[self.system.diagonal_blocks])
         return lambda r: np.einsum("nij,nj->ni", inv, r.reshape(-1, 3)).ravel()
 
     def solve(self, x_kin: np.ndarray, x0_free: np.ndarray, max_inner: int | None = None,
