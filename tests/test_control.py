@@ -334,3 +334,41 @@ def test_channels_a_rig_cannot_move_are_counted_apart_from_envelope_clamps(tmp_p
     assert result.stats["interventions"] == len(recorded) - len(dropped)
     assert set(result.stats["unrealised_channels"]) == {i.split(":")[1] for i in dropped}
     assert {"lateral_m", "path_m"} <= set(result.stats["unrealised_channels"])
+
+
+def test_the_stop_retries_a_write_whose_reply_was_lost(tmp_path):
+    """At the end of a run the watchdog is disarmed and (torque_off) torque turned off on every
+    servo; a reply lost twice is retried, so no servo is left armed and the stop reports no
+    problem; a write that never gets an answer is named in the end record."""
+    from animajaw.errors import CommError
+
+    def flaky(bus, fail_times):
+        """Writes of 0 to the watchdog or torque fail ``fail_times`` times once the loop runs."""
+        real, state = bus.write, {"on": False, "failed": 0}
+
+        def write(sid, item, value):
+            if state["on"] and item in ("bus_watchdog", "torque_enable") and value == 0:
+                state["failed"] += 1
+                if state["failed"] <= fail_times:
+                    raise CommError(f"servo {sid}: write of {item} failed: no status packet (timeout)")
+            return real(sid, item, value)
+
+        bus.write = write
+        return state
+
+    for fail_times, clean in ((2, True), (3, False)):
+        rig = load_rig("hinge-xm430")
+        path = tmp_path / f"stop{fail_times}.jsonl"
+        setup = prepare(rig, virtual=True, virtual_time=True, telemetry_path=path, sync_telemetry=False,
+                        options=RunOptions(rate_hz=100.0, stop_policy="torque_off"))
+        state = flaky(setup.bus, fail_times)
+        result = run_setup(setup, build("chew", ["cycles=1"], None),
+                           on_tick=lambda *a: state.update(on=True))
+        assert state["failed"] >= fail_times  # the failures hit the stop's writes
+        end = read_telemetry(path).end
+        servo = setup.virtual_bus.servo_any(1)
+        if clean:
+            assert result.exit_code == EXIT_OK and end["stop_policy"] == "torque_off"
+            assert servo.table.get("bus_watchdog") == 0 and servo.table.get("torque_enable") == 0
+        else:
+            assert "not applied to all" in end["stop_policy"] and "bus_watchdog" in end["stop_policy"]
