@@ -10,7 +10,8 @@ import sys
 
 import pytest
 
-from animajaw.control.bench import MachineStalls, StallProbe, figures, wire_budget
+from animajaw.control.bench import figures, wire_budget
+from animajaw.control.stallprobe import MachineStalls, StallProbe
 from animajaw.control.session import RunResult
 from animajaw.control.telemetry import Telemetry
 from animajaw.kinematics.rigfile import load_rig

@@ -42,6 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
+from animajaw.control.stallprobe import MachineStalls, StallProbe, terminate
 from animajaw.errors import AnimajawError
 
 DEFAULT_SERVOS = "1:xm430-w350,2:xm430-w350,3:xl330-m288,4:xl330-m288"
@@ -105,18 +106,6 @@ def wire_budget(rig, baud_bps: int) -> WireBudget:
     return WireBudget(baud_bps, w1 - w0, w2 - w1, r2 - r1, bus.read_method)
 
 
-def _terminate(proc: subprocess.Popen) -> None:
-    """SIGTERM (the child's own clean exit), SIGKILL after 5 s; its stdout pipe closed."""
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(timeout=5.0)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-    proc.stdout.close()
-
-
 # -- the virtual bus in its own process ---------------------------------------------------------
 class BusProcess:
     """``python -m animajaw virtual-bus`` in a child process; ``device`` is its pty."""
@@ -138,7 +127,7 @@ class BusProcess:
         self.device = line
 
     def close(self) -> None:
-        _terminate(self.proc)
+        terminate(self.proc)
         self._log.close()
 
     def __enter__(self):
@@ -177,73 +166,8 @@ class LoopFigures:
     tracking_max_ticks: float = math.nan
     loop_cpu_ms: float = math.nan  # CPU time of the loop's process per tick
     bus_cpu_ms: float = math.nan  # CPU time of the virtual bus's process per tick
-    machine: "MachineStalls | None" = None  # what an idle probe process saw during the run
+    machine: MachineStalls | None = None  # what an idle probe process saw during the run
     overruns_in_stalls: int = 0  # overruns whose tick overlapped one of the probe's stalls
-
-
-@dataclass(frozen=True)
-class MachineStalls:
-    """The stalls an idle process sleeping 1 ms at a time saw (``stallprobe``): the machine's own
-    delays, which no program running on it can ride through at a period shorter than them."""
-
-    wakeups: int
-    threshold_ms: float
-    stalls_s: tuple  # ((from_s, to_s), ...) in time.monotonic seconds
-
-    @property
-    def count(self) -> int:
-        return len(self.stalls_s)
-
-    @property
-    def longest_ms(self) -> float:
-        return max(((b - a) * 1e3 for a, b in self.stalls_s), default=0.0)
-
-    def longer_than(self, ms: float) -> int:
-        return sum(1 for a, b in self.stalls_s if (b - a) * 1e3 > ms)
-
-    def overlapping(self, start_s: float, end_s: float) -> bool:
-        return any(a < end_s and b > start_s for a, b in self.stalls_s)
-
-
-class StallProbe:
-    """``python -m animajaw.control.stallprobe`` in one child process per core (each pinned to
-    its core) while a run lasts; ``result`` merges what they saw."""
-
-    def __init__(self, workdir: Path, name: str, threshold_ms: float = 3.0):
-        self.threshold_ms = threshold_ms
-        self.result: MachineStalls | None = None
-        cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else [None]
-        self.outs = [workdir / f"{name}-stalls{'' if cpu is None else f'-cpu{cpu}'}.json" for cpu in cpus]
-        self.procs = []
-        for cpu, out in zip(cpus, self.outs):
-            cmd = [sys.executable, "-m", "animajaw.control.stallprobe", str(out), str(threshold_ms)]
-            self.procs.append(subprocess.Popen(cmd + ([] if cpu is None else [str(cpu)]),
-                                               stdout=subprocess.PIPE, text=True))
-        for proc in self.procs:
-            ready, _, _ = select.select([proc.stdout], [], [], SERVER_START_S)
-            if not ready or proc.stdout.readline().strip() != "ready":
-                self.__exit__()
-                raise AnimajawError("bench loop: the machine-stall probe did not start")
-
-    @property
-    def proc(self) -> subprocess.Popen:
-        return self.procs[0]
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        for proc in self.procs:
-            _terminate(proc)
-        try:
-            wakeups, stalls = 0, []
-            for out in self.outs:
-                data = json.loads(out.read_text())
-                wakeups += int(data["wakeups"])
-                stalls += [(float(a), float(b)) for a, b in data["stalls"]]
-            self.result = MachineStalls(wakeups, self.threshold_ms, tuple(sorted(stalls)))
-        except (OSError, ValueError, KeyError, TypeError):
-            self.result = None  # the figures then say the probe gave nothing
 
 
 def chewing(seconds: float):
