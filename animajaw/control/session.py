@@ -61,12 +61,11 @@ def _event(telemetry, t_s: float, kind: str, **detail) -> None:
 
 
 STARTUP_TRIES = 3
-#: tries of each stop write: a reply lost on a busy or noisy bus must not leave a servo armed
-STOP_TRIES = 3
 
 
 def _retry(fn, *args):
-    """Start-up traffic is retried a few times: one lost reply must not abort a show."""
+    """Start-up and stop traffic is retried a few times: one lost reply must not abort a show
+    or leave a servo armed (writing the same value again is harmless)."""
     for attempt in range(STARTUP_TRIES):
         try:
             return fn(*args)
@@ -152,17 +151,6 @@ class RigSession:
         return self.rig.pose_from_ticks(ticks), ticks
 
     # -- stop ------------------------------------------------------------------------------
-    def _stop_write(self, sid: int, item: str, value: int) -> None:
-        """A stop write, retried on a missing or corrupt reply (writing the same value again is
-        harmless; the reply may be what was lost). A vanished port is not retried."""
-        for attempt in range(1, STOP_TRIES + 1):
-            try:
-                self.bus.write(sid, item, value)
-                return
-            except CommError:
-                if attempt == STOP_TRIES:
-                    raise
-
     def stop(self) -> str:
         """Apply the stop policy to every servo that still answers; return a summary."""
         if not self.armed:
@@ -171,10 +159,11 @@ class RigSession:
         for joint in self.rig.joints:
             sid, profile = joint.servo.servo_id, joint.servo.profile
             try:
+                # retried like start-up traffic: a lost reply must not leave a servo armed
                 if profile.has("bus_watchdog"):
-                    self._stop_write(sid, "bus_watchdog", 0)
+                    _retry(self.bus.write, sid, "bus_watchdog", 0)
                 if self.options.stop_policy == "torque_off":
-                    self._stop_write(sid, "torque_enable", 0)
+                    _retry(self.bus.write, sid, "torque_enable", 0)
             except (CommError, OSError, termios.error, serial.SerialException) as exc:
                 problems.append(str(exc))
         self.armed = False

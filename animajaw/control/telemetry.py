@@ -64,10 +64,6 @@ class TelemetryWriter:
             self._thread = threading.Thread(target=self._syncer, name="telemetry-sync", daemon=True)
             self._thread.start()
 
-    @property
-    def closed(self) -> bool:
-        return self._fd < 0
-
     def _syncer(self) -> None:
         while True:
             self._wake.wait()

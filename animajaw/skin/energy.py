@@ -79,12 +79,13 @@ class SpringSystem:
         self._bend_qff = qff.tocsr()
         n = self.n_free
         spring_keys = self._block_rows * n + self._block_cols
-        union = np.union1d(spring_keys, qff.row.astype(np.int64) * n + qff.col)
+        q_keys = qff.row.astype(np.int64) * n + qff.col
+        union = np.union1d(spring_keys, q_keys)
         to_union = np.searchsorted(union, spring_keys)
         coo = self._scatter.tocoo()
         self._scatter = sp.csr_matrix((coo.data, (to_union[coo.row], coo.col)), shape=(union.size, coo.shape[1]))
         const = np.zeros((union.size, 3, 3))
-        const[np.searchsorted(union, qff.row.astype(np.int64) * n + qff.col)] += qff.data[:, None, None] * np.eye(3)
+        const[np.searchsorted(union, q_keys)] += qff.data[:, None, None] * np.eye(3)
         self._const_blocks = const
         self._block_rows, self._block_cols = union // n, union % n
         self._indptr = np.concatenate([[0], np.cumsum(np.bincount(self._block_rows, minlength=n))])

@@ -176,11 +176,6 @@ class SkinModel:
         initial = np.linalg.norm(self._rest_all[a] - self._rest_all[b], axis=1)
         return float(np.max(np.linalg.norm(d, axis=1) / initial))
 
-    def triangle_normals(self, x_all: np.ndarray) -> np.ndarray:
-        """(F, 3) unnormalised normals of the skin triangles at ``x_all`` (skin nodes first)."""
-        p = x_all[: self.n_skin][self.face.triangles]
-        return np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-
     def bone_positions(self, pose: JawPose) -> dict:
         """{name: (k, 3) points} of every bone mesh at ``pose``."""
         jaw = lower_jaw_transform(pose, self.face.pivot_m)

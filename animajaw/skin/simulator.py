@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from animajaw.kinematics.pose import JawPose
+from animajaw.skin.face import triangle_normals
 from animajaw.skin.model import SkinModel
 from animajaw.skin.solver_newton import NewtonSolver
 from animajaw.skin.solvers_explicit import METHODS, ExplicitSolver
@@ -94,7 +95,7 @@ class SkinSimulator:
         x_free, _ = self._settler.solve(kin, kin[model.free])
         self._settler.tol_n = tol_n
         self.rest_m = model.compose(kin, x_free)  # the settled rest state
-        self._rest_normals = model.triangle_normals(self.rest_m)
+        self._rest_normals = triangle_normals(self.rest_m[:model.n_skin], model.face.triangles)
         self._x = x_free
         self._v = np.zeros_like(x_free)
         self._kin = kin
@@ -143,10 +144,14 @@ class SkinSimulator:
             kinetic_j=info.kinetic_j, energy_j=info.energy_j,
             max_stretch=model.max_skin_stretch(full), lip_gap_m=model.lip_gap_m(full, self.rest_m),
             wall_s=wall, converged=info.converged,
-            folded=int(np.count_nonzero(
-                np.einsum("ij,ij->i", self._rest_normals, model.triangle_normals(full)) <= 0.0)),
+            folded=self._folded(full),
         )
         return SkinFrame(pose, full, diag)
+
+    def _folded(self, x_all: np.ndarray) -> int:
+        """Skin triangles whose normal turned more than 90 degrees from the settled rest's."""
+        now = triangle_normals(x_all[: self.model.n_skin], self.model.face.triangles)
+        return int(np.count_nonzero(np.einsum("ij,ij->i", self._rest_normals, now) <= 0.0))
 
     def run(self, poses, progress=None) -> list[SkinFrame]:
         """Step through ``poses``; ``progress`` (optional) is called with each frame index."""
