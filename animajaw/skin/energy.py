@@ -60,7 +60,6 @@ class SpringSystem:
         self._build_pattern()
         self.n_skin = network.n_skin
         self._bend = None
-        self._const_blocks = None
 
     @property
     def bending(self) -> "Bending | None":
@@ -68,29 +67,14 @@ class SpringSystem:
 
     def set_bending(self, bending: "Bending | None") -> None:
         """Add a bending energy (see :class:`Bending`) to the springs'; None removes it. Its
-        constant Hessian joins the block pattern (the union of the springs' blocks and its
-        own), so an assembly stays one sparse product plus a constant."""
+        Hessian D L^T A^-1 L is constant and stays apart from the springs' block pattern
+        (``hessian`` adds it on request, ``product`` applies it per coordinate): merged into
+        the springs' 3x3 blocks it tripled their number (two-ring stencil), and both the
+        assembly and the products of every Newton step with it (measured: 72 against 37 ms
+        per frame at 5k nodes with it merged, most of the difference there)."""
         self._bend = bending
-        self._build_pattern()
-        self._const_blocks = None
-        if bending is None:
-            return
-        qff = bending.q[self.free][:, self.free].tocoo()
-        self._bend_qff = qff.tocsr()
-        n = self.n_free
-        spring_keys = self._block_rows * n + self._block_cols
-        q_keys = qff.row.astype(np.int64) * n + qff.col
-        union = np.union1d(spring_keys, q_keys)
-        to_union = np.searchsorted(union, spring_keys)
-        coo = self._scatter.tocoo()
-        self._scatter = sp.csr_matrix((coo.data, (to_union[coo.row], coo.col)), shape=(union.size, coo.shape[1]))
-        const = np.zeros((union.size, 3, 3))
-        const[np.searchsorted(union, q_keys)] += qff.data[:, None, None] * np.eye(3)
-        self._const_blocks = const
-        self._block_rows, self._block_cols = union // n, union % n
-        self._indptr = np.concatenate([[0], np.cumsum(np.bincount(self._block_rows, minlength=n))])
-        self.n_blocks = union.size
-        self.diagonal_blocks = np.flatnonzero(self._block_rows == self._block_cols)
+        if bending is not None:
+            self._bend_qff = bending.q[self.free][:, self.free].tocsr()
 
     # -- pattern --------------------------------------------------------------------------
     def _build_pattern(self):
@@ -170,8 +154,12 @@ class SpringSystem:
         _, length = self._geometry(x_all)
         return length / np.maximum(self.rest if rest_override is None else rest_override, _EPS_M)
 
-    def hessian(self, x_all: np.ndarray, project: bool = True, geometry=None) -> sp.bsr_matrix:
-        """Hessian of the energy w.r.t. the free coordinates, (3 n_free, 3 n_free) BSR.
+    def hessian(self, x_all: np.ndarray, project: bool = True, geometry=None,
+                bending: bool = True) -> sp.spmatrix:
+        """Hessian of the energy w.r.t. the free coordinates, (3 n_free, 3 n_free): BSR of
+        the springs, plus the bending term's constant part when one is set and ``bending``
+        (then a CSR sum). The Newton solver takes the springs' part alone and applies the
+        bending part with ``product``.
 
         project=True clamps the transverse term of compressed springs at 0 (PSD blocks).
         geometry: the (vectors, lengths) that ``energy_and_forces`` kept at ``x_all``."""
@@ -196,10 +184,27 @@ class SpringSystem:
         six[5] += b
         # C order: a Fortran-ordered data array makes every BSR product copy it first
         data = np.ascontiguousarray((self._scatter @ six.T)[:, _SYM_TO_FULL]).reshape(-1, 3, 3)
-        if self._const_blocks is not None:
-            data += self._const_blocks
         n3 = 3 * self.n_free
-        return sp.bsr_matrix((data, self._block_cols, self._indptr), shape=(n3, n3))
+        h = sp.bsr_matrix((data, self._block_cols, self._indptr), shape=(n3, n3))
+        if bending and self._bend is not None:
+            return (h.tocsr() + sp.kron(self._bend_qff, sp.identity(3), format="csr")).tocsr()
+        return h
+
+    def product(self, h_springs: sp.bsr_matrix):
+        """v -> H v for the full Hessian from the springs' part ``h_springs`` (``hessian(...,
+        bending=False)``): the bending term's constant scalar matrix is applied to the three
+        coordinates at once."""
+        if self._bend is None:
+            return lambda v: h_springs @ v
+        q = self._bend_qff
+        return lambda v: h_springs @ v + (q @ v.reshape(-1, 3)).ravel()
+
+    def diagonal_blocks_of(self, h_springs: sp.bsr_matrix) -> np.ndarray:
+        """(n_free, 3, 3) diagonal blocks of the full Hessian (bending's diagonal added)."""
+        blocks = h_springs.data[self.diagonal_blocks].copy()
+        if self._bend is not None:
+            blocks += self._bend_qff.diagonal()[:, None, None] * np.eye(3)
+        return blocks
 
     def scalar_stiffness(self, x_all: np.ndarray) -> sp.csr_matrix:
         """The isotropic part of the Hessian: (n_free, n_free) SPD, one weight per spring, the
@@ -235,8 +240,9 @@ class Bending:
 
         E = D/2 sum_i A_i |lap(d)_i - R_i lap(d_rest)_i|^2,
 
-    R_i the rotation of node i's inner layer (the polar factor of its anchors' one-ring against
-    the rest one-ring, computed once per kinematic state). E is zero at the generated shape and
+    R_i the rotation of node i's inner layer: the rotation the jaw pose gives its anchor when
+    the skin model knows it (``prime``), else the polar factor of its anchors' one-ring against
+    the rest one-ring, computed once per kinematic state. E is zero at the generated shape and
     under any rigid motion of a neighbourhood with its anchors; it grows as the fourth power of
     the wavenumber of a wrinkle, which the springs (no bending stiffness) cannot resist on fine
     meshes. Its Hessian D L^T A^-1 L is constant."""
@@ -259,8 +265,16 @@ class Bending:
         self._anchors = None
         self._target = None
 
+    def prime(self, anchors: np.ndarray, rotations: np.ndarray) -> None:
+        """Give the rotations R_i (n, 3, 3) of the inner layer at ``anchors`` when they are known
+        (the skin model knows them from the jaw pose); ``targets`` then uses them instead of the
+        one-rings' polar decomposition (an SVD per node, 10 ms per frame at 5k nodes)."""
+        self._anchors = np.array(anchors, dtype=float)
+        self._target = self.area[:, None] * np.einsum("nij,nj->ni", rotations, self.target_rest)
+
     def targets(self, anchors: np.ndarray) -> np.ndarray:
-        """A_i R_i lap(d_rest)_i (n, 3) for the anchors' current positions (cached)."""
+        """A_i R_i lap(d_rest)_i (n, 3) for the anchors' current positions (cached; see
+        ``prime``)."""
         if self._anchors is not None and np.array_equal(anchors, self._anchors):
             return self._target
         cur = anchors[self._ej] - anchors[self._ei]

@@ -161,17 +161,35 @@ class Face:
         edges = R.edges_of(tri)
         adj = R.adjacency(n, edges)
         edge_m = float(np.median(np.linalg.norm(pts[edges[:, 0]] - pts[edges[:, 1]], axis=1)))
-        jaw_w = R.jaw_weights(lab, adj, params.jaw_blend_radius_m, edge_m, rim)
-        throat_s, throat_a = R.throat_weights(pts, lab, adj, params.jaw_blend_radius_m, edge_m)
         pairs = _lip_pairs(pts, lab, on_boundary)
+        ties = R.lip_ties(pts, pairs, n, params.lip_tie_fraction)
+        jaw_w = R.jaw_weights(lab, adj, params.jaw_blend_radius_m, edge_m, rim, ties)
+        throat_s, throat_a = R.throat_weights(pts, lab, adj, params.jaw_blend_radius_m, edge_m)
         centre = pts[pairs.ravel()].mean(axis=0)
         return cls(
             points_m=pts, triangles=tri, labels=lab, rim=rim,
-            anchors_m=pts - params.inner_depth_m * normals, normals=normals, area_m2=area,
+            anchors_m=pts - params.inner_depth_m * inner_normals(normals, adj, params.inner_smoothing_m, edge_m),
+            normals=normals, area_m2=area,
             jaw_weight=jaw_w, throat_skin_weight=throat_s, throat_anchor_weight=throat_a,
             lip_pairs=pairs, mouth_centre_m=centre, pivot_m=np.asarray(pivot_m, dtype=float),
             edges=edges, params=params, bones=list(bones or []), source=source,
         )
+
+
+def inner_normals(normals: np.ndarray, adj, radius_m: float, edge_m: float) -> np.ndarray:
+    """Unit directions (n, 3) along which the inner layer is offset: the vertex normals
+    smoothed over ``radius_m`` (unchanged for 0).
+
+    An offset along the skin's own normals shrinks a triangle by (1 - d k1)(1 - d k2) for
+    depth d and principal curvatures k1, k2: at the chin, lips and nose of the default head
+    (curvature radii of 7-10 mm against d = 6 mm) the inner layer's triangles shrank to 1-4 % of
+    the skin's (measured at 10k and 20k nodes), and such a sliver turns over under the small
+    differential rotation of the jaw blend, taking the skin with it (folds at the chin from 30
+    degrees of opening at 10k nodes). Smoothed normals offset a smoother surface."""
+    if radius_m <= 0:
+        return normals
+    out = np.column_stack([R.diffuse(normals[:, k], adj, radius_m, edge_m) for k in range(3)])
+    return out / np.linalg.norm(out, axis=1, keepdims=True)
 
 
 def _lip_pairs(points: np.ndarray, labels: np.ndarray, on_boundary: np.ndarray) -> np.ndarray:

@@ -122,9 +122,12 @@ def generate_head(n_nodes: int = 5000) -> HeadSurface:
         raise ValueError(f"generate_head: n_nodes = {n_nodes}: expected at least 300")
     u_keys, keys_at, length = _profile()
     n_rows, n_cols = _grid_size(n_nodes, length)
-    u = np.linspace(0.0, 1.0, n_rows)
-    r_mouth = int(np.argmin(np.abs(u - u_keys[_MOUTH_KEY])))
-    u[r_mouth] = u_keys[_MOUTH_KEY]
+    # rows evenly spaced above and below the mouth row, which lies exactly on the mouth key
+    # (snapping the nearest row of one even spacing onto it left a row as close as 0.5 of the
+    # spacing beside the slit, whose short edges carried the largest stretch of the face)
+    u_mouth = u_keys[_MOUTH_KEY]
+    r_mouth = int(round(u_mouth * (n_rows - 1)))
+    u = np.concatenate([np.linspace(0.0, u_mouth, r_mouth + 1), np.linspace(u_mouth, 1.0, n_rows - r_mouth)[1:]])
     phi = np.linspace(-PHI_MAX_RAD, PHI_MAX_RAD, n_cols)
     phi = 0.5 * (phi - phi[::-1])  # exactly mirror-symmetric, so labels are too
     k = keys_at(u)  # (rows, 5)

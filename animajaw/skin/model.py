@@ -46,6 +46,38 @@ CHEWING_MAX_HINGE_RAD = float(np.deg2rad(18.0))
 LOWER_LIP_MODES = ("sealed", "jaw")
 
 
+#: Chewing mode, sealed lips: the lower lip turns by this fraction of the hinge angle about the
+#: mouth line. Turned by the whole angle, its corners (behind the axis) rose above the upper
+#: lip's and the triangles there folded over from 16 degrees at 10k nodes (measured).
+SEALED_LIP_TURN = 0.5
+#: Chewing mode: distance over which the anchors pass from a rigid lip's motion to the jaw's.
+CHEWING_LIP_BLEND_M = 0.03
+
+
+def lip_weights(face: Face, radius_m: float):
+    """(upper (n,), lower (n,)): how much of each rigid lip's motion an anchor takes in chewing
+    mode. 1 on the lip, falling smoothly to 0 at ``radius_m`` from its nearest node; where the
+    two overlap (round the mouth corners) they are scaled to sum to at most 1.
+
+    The anchors of a rigid lip must move with it: the weights these replaced multiplied the
+    lip's motion by the jaw weight (0.4-0.8 on the lips), so a kinematic lip node and its own
+    anchor parted, and with the lips' weights joined at the corners (``regions.lip_ties``) the
+    upper lip's anchors there went with the jaw while the lip stayed with the skull (the skin at
+    the corners stretched 4.6x at 5k nodes and 8.4x at 20k at 18 degrees, measured)."""
+    from scipy.spatial import cKDTree
+
+    out = []
+    for code in (R.UPPER_LIP, R.LOWER_LIP):
+        lip = face.labels == code
+        d, _ = cKDTree(face.anchors_m[lip]).query(face.anchors_m)
+        t = np.clip(d / radius_m, 0.0, 1.0)
+        out.append(np.where(lip, 1.0, 1.0 - t * t * (3.0 - 2.0 * t)))
+    up, low = out
+    total = up + low
+    scale = np.where(total > 1.0, 1.0 / np.maximum(total, 1e-12), 1.0)
+    return up * scale, low * scale
+
+
 def blended_jaw_motion(pose: JawPose, pivot_m, points_m: np.ndarray, weight: np.ndarray):
     """Points (k, 3) carried by a fraction ``weight`` (k,) of the jaw's motion: each turns by
     weight x the hinge angle about the hinge axis and moves by weight x the translation.
@@ -96,14 +128,11 @@ class SkinModel:
                                             face.points_m - face.anchors_m, face.anchors_m, face.edges,
                                             face.params.bend_modulus_n_m))
         self._rest_all = np.vstack([face.points_m, face.anchors_m])
-        # chewing: anchors near the lower lip follow the lip's rigid body, blended into the jaw
-        self._lip_weight = np.zeros(n)
+        # chewing: anchors on and near each lip follow that lip's rigid body, blended into the
+        # jaw's field away from the lips
+        self._upper_lip_weight = self._lower_lip_weight = np.zeros(n)
         if mode == "chewing":
-            edge_m = face.median_edge_m
-            self._lip_weight = R.diffuse((face.labels == R.LOWER_LIP).astype(float),
-                                         R.adjacency(n, face.edges),
-                                         face.params.jaw_blend_radius_m, edge_m)
-            self._lip_weight[face.labels == R.LOWER_LIP] = 1.0
+            self._upper_lip_weight, self._lower_lip_weight = lip_weights(face, CHEWING_LIP_BLEND_M)
         self.n_skin = n
 
     @property
@@ -123,9 +152,9 @@ class SkinModel:
         w = f.jaw_weight
         anchors = blended_jaw_motion(pose, f.pivot_m, f.anchors_m, w)
         if self.mode == "chewing":
-            jaw = apply_transform(lower_jaw_transform(pose, f.pivot_m), f.anchors_m)
             lip = apply_transform(self.lower_lip_transform(pose), f.anchors_m)
-            anchors += (w * self._lip_weight)[:, None] * (lip - jaw)
+            up, low = self._upper_lip_weight[:, None], self._lower_lip_weight[:, None]
+            anchors = (1.0 - up - low) * anchors + up * f.anchors_m + low * lip
         anchors += f.throat_anchor_weight[:, None] * throat
         # rim, Adam's apple (carried by the tissue under it: its anchors' jaw blend plus the
         # throat channel) and the free nodes' first guess: each node moves like its anchor
@@ -138,6 +167,15 @@ class SkinModel:
         out = np.empty((2 * n, 3))
         out[:n] = skin
         out[n:] = anchors
+        bending = self.system.bending
+        if bending is not None:  # each anchor turns by its share of the hinge, about x
+            angle = w * pose.hinge_rad
+            c, s = np.cos(angle), np.sin(angle)
+            rot = np.zeros((n, 3, 3))
+            rot[:, 0, 0] = 1.0
+            rot[:, 1, 1] = rot[:, 2, 2] = c
+            rot[:, 1, 2], rot[:, 2, 1] = -s, s
+            bending.prime(anchors, rot)
         return out
 
     def lower_lip_transform(self, pose: JawPose) -> np.ndarray:
@@ -145,7 +183,7 @@ class SkinModel:
         if self.lower_lip == "jaw":
             return lower_jaw_transform(pose, self.face.pivot_m)
         c = self.face.mouth_centre_m
-        rot = hinge_rotation(pose.hinge_rad)
+        rot = hinge_rotation(SEALED_LIP_TURN * pose.hinge_rad)
         out = np.eye(4)
         out[:3, :3] = rot
         out[:3, 3] = c - rot @ c

@@ -82,7 +82,7 @@ class SkinParams:
     areal_density_kg_m2: float = 3.3
     skin_stiffness_n_m: float = 60.0
     bend_stiffness_n_m: float = 0.0
-    bend_modulus_n_m: float = 0.0
+    bend_modulus_n_m: float = 7.0e-4
     anchor_stiffness_n_m3: float = 4.0e6
     neighbour_anchor_stiffness_n_m3: float = 4.0e6
     lip_corner_stiffness_n_m: float = 20.0
@@ -91,6 +91,8 @@ class SkinParams:
     pretension_ratio: float = 0.8
     jaw_blend_radius_m: float = 0.05
     lip_relief_m: float = 0.02
+    lip_tie_fraction: float = 0.35
+    inner_smoothing_m: float = 0.01
 
     def __post_init__(self):
         for name in (

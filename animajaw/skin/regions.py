@@ -67,20 +67,46 @@ def diffuse(values: np.ndarray, adj: sp.csr_matrix, radius_m: float, edge_m: flo
     return w
 
 
+def lip_ties(points: np.ndarray, lip_pairs: np.ndarray, n_nodes: int, fraction: float) -> sp.csr_matrix:
+    """Weighted links (n, n) across the mouth slit for blending, between facing upper and lower
+    slit nodes: weight 1 at the corners, falling linearly to 0 at ``fraction`` of the mouth's
+    half-width from each corner.
+
+    Without them the jaw weight jumps across the slit right up to the corner vertex (upper lip
+    about 0.05, lower lip 0.8), so the anchors of the two lips a few millimetres from a corner
+    part by most of the jaw's motion and the skin at the tip of the slit stretched the more the
+    finer the mesh (3.7x at 10k nodes, measured; a slit tip is singular). With them the lips'
+    weights meet at the corners, as the modiolus, where the lip muscles join, is shared by both
+    lips, and the jump grows from nothing along the slit."""
+    pairs = np.asarray(lip_pairs, dtype=np.int64)
+    if pairs.size == 0 or fraction <= 0:
+        return sp.csr_matrix((n_nodes, n_nodes))
+    x = points[:, 0] - points[pairs.ravel(), 0].mean()
+    half = np.abs(x[pairs.ravel()]).max()
+    from_corner = half - 0.5 * (np.abs(x[pairs[:, 0]]) + np.abs(x[pairs[:, 1]]))
+    w = np.clip(1.0 - from_corner / (fraction * half), 0.0, 1.0)
+    keep = w > 0
+    a, b, w = pairs[keep, 0], pairs[keep, 1], w[keep]
+    t = sp.coo_matrix((np.concatenate([w, w]), (np.concatenate([a, b]), np.concatenate([b, a]))),
+                      shape=(n_nodes, n_nodes))
+    return t.tocsr()
+
+
 def jaw_weights(labels: np.ndarray, adj: sp.csr_matrix, radius_m: float, edge_m: float,
-                rim: np.ndarray | None = None):
+                rim: np.ndarray | None = None, ties: sp.csr_matrix | None = None):
     """Anchor jaw weights (n,) in [0, 1]: 1 in the jaw regions, blended across boundaries.
 
     The face blends by diffusion over ``radius_m``. The throat (throat and Adam's apple labels)
     takes the harmonic interpolation between the jaw regions above it and 0 on its held ``rim``
     (the base and sides of the neck, carried by the torso): the blend is spread over the whole
-    neck, as evenly as the mesh allows, instead of over the blend radius below the chin. When
+    neck, as evenly as the mesh allows, instead of over the blend radius below the chin.
+    ``ties`` (see ``lip_ties``) join the lips across the slit for the face's blend. When
     the jaw opens wide the chin swings back towards the neck; a short blend there crushed the
     skin at the neck-chin angle into folds (inverted triangles from 19 degrees at 5k nodes,
     measured).
     """
     w0 = np.isin(labels, JAW_REGIONS).astype(float)
-    w = np.clip(diffuse(w0, adj, radius_m, edge_m), 0.0, 1.0)
+    w = np.clip(diffuse(w0, adj if ties is None else adj + ties, radius_m, edge_m), 0.0, 1.0)
     throat = np.isin(labels, (THROAT, ADAMS_APPLE))
     if rim is None or not throat.any():
         return w

@@ -62,7 +62,7 @@ def save_npz(path, model, frames, t_s, solver: str, tol_n: float) -> Path:
         lap = bend.lap.tocoo()
         arrays.update(bend_laplacian_row=lap.row, bend_laplacian_col=lap.col, bend_laplacian_val=lap.data,
                       bend_area_m2=bend.area,
-                      bend_target=np.stack([bend.targets(fr.positions_m[n:]) for fr in frames]))
+                      bend_target=np.stack([_bend_target(model, fr) for fr in frames]))
     for f in fields(FrameDiagnostics):
         arrays[f"diag_{f.name}"] = np.array([getattr(fr.diagnostics, f.name) for fr in frames])
     for bone in model.face.bones:
@@ -71,6 +71,13 @@ def save_npz(path, model, frames, t_s, solver: str, tol_n: float) -> Path:
         arrays[f"bone_{bone.name}_triangles"] = bone.triangles
     np.savez_compressed(path, **arrays)
     return path
+
+
+def _bend_target(model, frame) -> np.ndarray:
+    """The bending targets the solver used at ``frame``: the model primes them with the
+    rotations its pose gives (``SkinModel.kinematic_positions``)."""
+    anchors = model.kinematic_positions(frame.pose)[model.n_skin:]
+    return model.system.bending.targets(anchors)
 
 
 def save_vtu_series(folder, model, frames, t_s) -> Path:

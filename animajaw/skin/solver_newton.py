@@ -148,7 +148,7 @@ class NewtonSolver:
         if self.preconditioner == "laplacian":
             solve = self._scalar.solve
             return lambda r: solve(r.reshape(-1, 3)).ravel()
-        inv = _inverse_3x3(h.data[self.system.diagonal_blocks])
+        inv = _inverse_3x3(self.system.diagonal_blocks_of(h))
         return lambda r: np.einsum("nij,nj->ni", inv, r.reshape(-1, 3)).ravel()
 
     def solve(self, x_kin: np.ndarray, x0_free: np.ndarray, max_inner: int | None = None,
@@ -175,9 +175,11 @@ class NewtonSolver:
             # one, which always is
             # near rest the Hessian hardly changes: keep the last one for the final polish
             if h is None or residual > self.reuse_below * self.tol_n or not exact_ok:
-                h = sys_.hessian(x_all, project=self.project or not exact_ok, geometry=geom)
+                h = sys_.hessian(x_all, project=self.project or not exact_ok, geometry=geom,
+                                 bending=False)
+                apply_h = sys_.product(h)
                 precondition = self._preconditioner(h)
-            step, used, ok = pcg(lambda v: h @ v, force.ravel(), precondition,
+            step, used, ok = pcg(apply_h, force.ravel(), precondition,
                                  self.cg_rtol, min(self.cg_max_iter, max(budget - inner, 1)))
             inner += used
             # negative curvature met after some progress: the CG iterate so far lowers the
@@ -185,9 +187,10 @@ class NewtonSolver:
             # Hessian. Met at once: this call switches to the projected Hessian.
             if not ok and exact_ok and not np.any(step):
                 exact_ok = False
-                h = sys_.hessian(x_all, project=True, geometry=geom)
+                h = sys_.hessian(x_all, project=True, geometry=geom, bending=False)
+                apply_h = sys_.product(h)
                 precondition = self._preconditioner(h)
-                step, used2, _ = pcg(lambda v: h @ v, force.ravel(), precondition,
+                step, used2, _ = pcg(apply_h, force.ravel(), precondition,
                                      self.cg_rtol, min(self.cg_max_iter, max(budget - inner, 1)))
                 inner += used2
                 used += used2
