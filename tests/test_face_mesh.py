@@ -11,6 +11,7 @@ from animajaw.errors import DataFileError
 from animajaw.skin import regions as R
 from animajaw.skin.face import Face, triangle_normals
 from animajaw.skin.mesh_io import load_face, save_face
+from animajaw.skin.params import SkinParams
 
 
 @pytest.fixture(scope="module")
@@ -50,6 +51,8 @@ def test_default_head_reads_as_a_face(face):
 def test_inner_layer_is_an_inward_offset(face):
     depth = np.linalg.norm(face.points_m - face.anchors_m, axis=1)
     assert np.allclose(depth, face.params.inner_depth_m)
+    inward = np.einsum("ij,ij->i", face.points_m - face.anchors_m, face.normals)
+    assert inward.min() > 0.5 * face.params.inner_depth_m  # along smoothed normals, still inward
     assert face.jaw_weight[face.region("lower_lip")].min() > 0.5
     assert face.jaw_weight[face.region("upper_face")].min() >= 0.0
     assert face.jaw_weight.max() <= 1.0
@@ -129,3 +132,52 @@ def test_bad_region_name_and_missing_array(face, tmp_path):
     short.write_text("0\n1\n")
     with pytest.raises(DataFileError, match="one per point"):
         load_face(path, short)
+
+
+def _areas(points, triangles):
+    p = points[triangles]
+    return 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+
+
+@pytest.mark.parametrize("n", [5000, 20000])
+def test_inner_layer_has_no_slivers_where_the_jaw_moves_it(n):
+    """Offset along the skin's own normals, the inner layer's triangles at the chin and lips
+    shrank to 1-4 % of the skin's (curvature radii near the 6 mm depth); along the smoothed
+    normals none is below a quarter where the jaw moves the layer."""
+    f = Face.default(n)
+    moved = f.jaw_weight[f.triangles].max(axis=1) > 0.02
+    ratio = _areas(f.anchors_m, f.triangles) / _areas(f.points_m, f.triangles)
+    assert ratio[moved].min() > 0.25
+    raw = f.points_m - f.params.inner_depth_m * f.normals
+    assert (_areas(raw, f.triangles) / _areas(f.points_m, f.triangles))[moved].min() < 0.15
+
+
+@pytest.mark.parametrize("n", [5000, 10000, 20000])
+def test_rows_beside_the_mouth_are_evenly_spaced(n):
+    """The mouth row lies on the mouth key and the rows next to it are as far from it as the
+    rows are from each other (a row snapped onto the key left one at half the spacing)."""
+    f = Face.default(n)
+    p = f.points_m
+    mid = np.abs(p[:, 0]) < 1e-9
+    mid &= ~np.isin(np.arange(f.n_nodes), f.lip_pairs[:, 1])  # the slit's upper copy only
+    y = np.unique(np.round(p[mid, 1], 7))[::-1]
+    mouth = np.argmin(np.abs(y - p[f.lip_pairs[:, 0], 1].max()))
+    steps = -np.diff(y[mouth - 3: mouth + 4])
+    assert steps.min() > 0.6 * np.median(steps)
+
+
+def test_lips_share_their_jaw_weight_at_the_corners():
+    """Facing slit nodes: towards the corners the two lips' jaw weights meet (the jump across
+    the slit within 6 mm of a corner is less than 0.6 of what it is without the ties); in the
+    middle of the mouth the lower lip goes with the jaw and the upper with the skull."""
+    jumps = {}
+    for fraction in (SkinParams().lip_tie_fraction, 0.0):
+        f = Face.default(20000, params=SkinParams(lip_tie_fraction=fraction))
+        pairs = f.lip_pairs
+        x = np.abs(f.points_m[pairs[:, 0], 0])
+        jumps[fraction] = f.jaw_weight[pairs[:, 1]] - f.jaw_weight[pairs[:, 0]]
+    near = x > x.max() - 0.006
+    assert near.sum() >= 4
+    tied, untied = jumps[SkinParams().lip_tie_fraction], jumps[0.0]
+    assert np.all(tied[near] < 0.6 * untied[near])
+    assert tied[np.argmin(x)] > 0.5

@@ -17,6 +17,7 @@ from animajaw.skin import regions as R
 from animajaw.skin.energy import SpringSystem
 from animajaw.skin.face import Face, triangle_normals
 from animajaw.skin.model import CHEWING_MAX_HINGE_RAD, SkinModel
+from animajaw.skin.params import SkinParams
 from animajaw.skin.simulator import SkinSimulator
 from animajaw.skin.solver_newton import NewtonSolver
 from animajaw.skin.solvers_explicit import ExplicitSolver
@@ -40,15 +41,20 @@ def opening(face):
     return SkinModel(face, "open")
 
 
-#: the bending modulus the tests use (skin about 2 mm thick, E about 1 MPa)
-BEND_N_M = 7e-4
+#: the default bending modulus (skin about 2 mm thick, E about 1 MPa)
+BEND_N_M = SkinParams().bend_modulus_n_m
 
 
 @pytest.fixture(scope="module")
-def bending():
-    from animajaw.skin.params import SkinParams
+def bending(opening):
+    assert BEND_N_M > 0 and opening.system.bending is not None
+    return opening
 
-    return SkinModel(Face.default(900, params=SkinParams(bend_modulus_n_m=BEND_N_M)), "open")
+
+@pytest.fixture(scope="module")
+def springs_only():
+    """The paper's spring set alone (no bending term)."""
+    return SkinModel(Face.default(900, params=SkinParams(bend_modulus_n_m=0.0)), "open")
 
 
 def _perturbed(model, seed=0):
@@ -58,7 +64,7 @@ def _perturbed(model, seed=0):
     return x
 
 
-@pytest.mark.parametrize("which", ["opening", "bending"])
+@pytest.mark.parametrize("which", ["springs_only", "bending"])
 def test_forces_are_minus_the_energy_gradient(which, request):
     opening = request.getfixturevalue(which)
     sys_, x = opening.system, _perturbed(opening)
@@ -74,7 +80,7 @@ def test_forces_are_minus_the_energy_gradient(which, request):
             assert force[i, c] == pytest.approx(-grad, abs=1e-6 * max(1.0, abs(grad)))
 
 
-@pytest.mark.parametrize("which", ["opening", "bending"])
+@pytest.mark.parametrize("which", ["springs_only", "bending"])
 def test_hessian_matches_finite_differences_of_the_force(which, request):
     opening = request.getfixturevalue(which)
     sys_, x = opening.system, _perturbed(opening, 2)
@@ -197,12 +203,13 @@ def test_symmetric_pose_gives_a_mirror_symmetric_face(opening):
     assert np.abs(x - rest).max() > 5e-3  # and it did move
 
 
-#: Stated bounds on skin-skin spring length / initial length over the pose envelope. Open
-#: mode: the mouth corners stretch to about 2.3x at 37 degrees of hinge (measured).
-MAX_STRETCH = {"open": 2.6, "chewing": 4.0}
-#: Chewing mode keeps the lips sealed, the lower lip a rigid body turned about the mouth line,
-#: so it is tested to CHEWING_MAX_HINGE_RAD (18 degrees; a closed-mouth chew gapes about 10):
-#: the skin between the held lower lip and the dropped chin stretches to about 3.7x there.
+#: Stated bounds on skin-skin spring length / initial length over the pose envelope, at every
+#: resolution from 900 to 20k nodes. Open mode: the mouth corners stretch to 2.1x (900 nodes),
+#: 2.5x (5k) and 2.6x (20k) at 37 degrees of hinge (measured). Chewing mode keeps the lips
+#: sealed (rigid lips, the lower one turned about the mouth line), so it is tested to
+#: CHEWING_MAX_HINGE_RAD (18 degrees; a closed-mouth chew gapes about 10): the skin between the
+#: lower lip and the dropped chin stretches to 2.2-2.3x there (5k to 20k, measured).
+MAX_STRETCH = {"open": 2.8, "chewing": 2.6}
 
 
 def _no_inverted_triangles(model, rest, x):
@@ -254,9 +261,24 @@ def faces(face):
 def test_skin_stays_connected_over_the_envelope(faces, n_nodes, mode, name):
     """From rest to each extreme of the envelope in small steps (half a degree of hinge or
     0.25 mm of translation each): every frame converges, no skin spring beyond the stated
-    stretch, no triangle turned over. At 900 and 5k nodes; finer faces fold at wide opening
-    (10k from 28 degrees, 20k from 20: see animajaw.skin.params)."""
-    model = SkinModel(faces[n_nodes], mode)
+    stretch, no triangle turned over. At 900 and 5k nodes here, the finest face below."""
+    _walk_to_extreme(SkinModel(faces[n_nodes], mode), mode, name)
+
+
+@pytest.fixture(scope="module")
+def fine_face():
+    return Face.default(20000)
+
+
+@pytest.mark.parametrize("mode", ["open", "chewing"])
+def test_a_fine_face_stays_connected_at_the_hardest_extreme(fine_face, mode):
+    """The same walk at 20k nodes, to the extreme that stretches the skin most in each mode
+    (widest opening at full protrusion). Before the bending term, the inner layer's smoothed
+    offset and the lips' weights, this face folded from 20 degrees (open) and 11 (chewing)."""
+    _walk_to_extreme(SkinModel(fine_face, mode), mode, "widest-protruded")
+
+
+def _walk_to_extreme(model, mode, name):
     target = EXTREMES[mode][name]
     assert PHYSIOLOGICAL.contains(target, tol=1e-9)
     if mode == "open" and name.startswith("widest"):
@@ -300,10 +322,8 @@ def test_folds_are_counted_in_the_diagnostics():
 
 def test_bending_keeps_a_fine_face_from_folding_at_wide_opening():
     """At 10k nodes the springs alone fold before the widest opening (the finer the mesh the
-    weaker each node's anchors against grid-scale wrinkles); the bending term keeps it
+    weaker each node's anchors against grid-scale wrinkles); the default bending term keeps it
     connected to the end, every frame converged."""
-    from animajaw.skin.params import SkinParams
-
     target = EXTREMES["open"]["widest-retruded"]
     steps = 37
     first_fold = {}
@@ -391,3 +411,34 @@ def test_kinetic_energy_criterion_stops_near_rest():
     assert info.converged and info.iterations > 5
     assert 0.5 * 0.01 * float(np.sum(v * v)) < 1e-14
     assert abs(x[0, 0] - 0.02) < 1e-4
+
+
+def test_chewing_lips_carry_their_own_anchors(chewing):
+    """Chewing mode: a rigid lip's anchors move with it (the upper lip's stay with the skull,
+    the lower lip's turn with the sealed lower lip), so no lip node pulls against its own
+    anchor; the chin's anchors still go with the jaw, and the blend between is continuous."""
+    from animajaw.kinematics.pose import apply_transform
+
+    f, n = chewing.face, chewing.n_skin
+    pose = JawPose(np.deg2rad(15.0), (0.002, -0.001, 0.002))
+    x = chewing.kinematic_positions(pose)
+    upper, lower = f.labels == R.UPPER_LIP, f.labels == R.LOWER_LIP
+    assert np.abs(x[n:][upper] - f.anchors_m[upper]).max() < 1e-12
+    lip = apply_transform(chewing.lower_lip_transform(pose), f.anchors_m)
+    assert np.abs(x[n:][lower] - lip[lower]).max() < 1e-12
+    # skin node minus its anchor: the same offset as generated, for every lip node
+    off = x[:n] - x[n:]
+    rest_off = f.points_m - f.anchors_m
+    assert np.abs(np.linalg.norm(off[upper | lower], axis=1) - np.linalg.norm(rest_off[upper | lower], axis=1)).max() < 1e-9
+    # far from the lips (the chin, 3 cm below the mouth) the anchors follow the jaw's blend alone
+    from animajaw.skin.model import blended_jaw_motion
+    chin = np.flatnonzero((np.abs(f.anchors_m[:, 0]) < 0.01) & (f.anchors_m[:, 1] < -0.08) & (f.labels == R.LOWER_FACE))
+    assert chin.size
+    jaw = blended_jaw_motion(pose, f.pivot_m, f.anchors_m, f.jaw_weight)
+    assert np.abs(x[n:][chin] - jaw[chin]).max() < 1e-12
+    # the inner layer stays in one piece: no anchor edge stretched past 2.5x (2.1x measured,
+    # between the sealed lower lip and the dropping chin)
+    e = f.edges
+    now = np.linalg.norm(x[n:][e[:, 0]] - x[n:][e[:, 1]], axis=1)
+    rest = np.linalg.norm(f.anchors_m[e[:, 0]] - f.anchors_m[e[:, 1]], axis=1)
+    assert (now / rest).max() < 2.5

@@ -57,7 +57,8 @@ CHEWING_LIP_BLEND_M = 0.03
 def lip_weights(face: Face, radius_m: float):
     """(upper (n,), lower (n,)): how much of each rigid lip's motion an anchor takes in chewing
     mode. 1 on the lip, falling smoothly to 0 at ``radius_m`` from its nearest node; where the
-    two overlap (round the mouth corners) they are scaled to sum to at most 1.
+    two overlap (round the mouth corners) they are scaled to sum to at most 1, but a lip's own
+    nodes take their lip's motion alone.
 
     The anchors of a rigid lip must move with it: the weights these replaced multiplied the
     lip's motion by the jaw weight (0.4-0.8 on the lips), so a kinematic lip node and its own
@@ -73,6 +74,8 @@ def lip_weights(face: Face, radius_m: float):
         t = np.clip(d / radius_m, 0.0, 1.0)
         out.append(np.where(lip, 1.0, 1.0 - t * t * (3.0 - 2.0 * t)))
     up, low = out
+    up = np.where(face.labels == R.LOWER_LIP, 0.0, up)  # each lip's own anchors: its motion only
+    low = np.where(face.labels == R.UPPER_LIP, 0.0, low)
     total = up + low
     scale = np.where(total > 1.0, 1.0 / np.maximum(total, 1e-12), 1.0)
     return up * scale, low * scale
