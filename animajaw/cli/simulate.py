@@ -25,10 +25,10 @@ def register(sub) -> None:
     p.add_argument("--regions", help="sidecar region file for --face (JSON or CSV)")
     p.add_argument("--mode", choices=("auto", "open", "chewing"), default="auto",
                    help="chewing: lips rigid (kinematic); auto: chewing for chewing motions")
-    p.add_argument("--bend-modulus", type=float, default=0.0, metavar="N_M",
-                   help="skin bending modulus D in N m (default 0: the paper's springs alone); "
-                   "7e-4 (skin about 2 mm thick) keeps faces finer than 5,000 nodes from folding "
-                   "at wide opening")
+    p.add_argument("--bend-modulus", type=float, default=None, metavar="N_M",
+                   help="skin bending modulus D in N m (default: SkinParams', 7e-4, skin about 2 mm "
+                   "thick; it keeps faces finer than 5,000 nodes from folding at wide opening); 0 "
+                   "for the paper's springs alone")
     p.add_argument("--tol", type=float, default=1e-5, help="rest tolerance, max residual N")
     p.add_argument("--rate", type=float, default=30.0, help="frames per second")
     p.add_argument("--frames", type=int, help="only the first N frames")
@@ -78,6 +78,8 @@ def run(args) -> int:
         mode = "chewing" if "chew" in str(traj.meta.get("motion", args.trajectory)).lower() else "open"
     from animajaw.skin.params import SkinParams
 
+    if args.bend_modulus is None:
+        args.bend_modulus = SkinParams().bend_modulus_n_m
     if not args.bend_modulus >= 0:
         print(f"animajaw simulate: error: --bend-modulus {args.bend_modulus!r}: expected a number >= 0",
               file=sys.stderr)

@@ -35,8 +35,9 @@ def add_arguments(parser) -> None:
                         help="time cap per explicit solver and size, seconds")
     parser.add_argument("--live-budget", type=int, default=30,
                         help="CG iterations per live frame (in at most 2 Newton steps)")
-    parser.add_argument("--bend-modulus", type=float, default=0.0, metavar="N_M",
-                        help="skin bending modulus (default 0: the paper's springs alone)")
+    parser.add_argument("--bend-modulus", type=float, default=None, metavar="N_M",
+                        help="skin bending modulus, N m (default: SkinParams', 7e-4; 0: the paper's "
+                        "springs alone)")
 
 
 def _chewing_poses(n_frames: int) -> list[JawPose]:
@@ -136,11 +137,15 @@ def run(args, say) -> int:
     """Run the benchmark; ``say(line)`` prints the report (the CLI passes ``print``)."""
     sizes = [int(s) for s in str(args.sizes).split(",") if s.strip()]
     solvers = [s.strip() for s in args.solvers.split(",") if s.strip()]
+    if args.bend_modulus is None:
+        from animajaw.skin.params import SkinParams
+
+        args.bend_modulus = SkinParams().bend_modulus_n_m
     poses = _chewing_poses(args.frames)
     say(f"skin bench: rest tolerance max |f| < {args.tol:g} N on every free node, checked "
           f"against a 1e-9 N Newton reference (every node within {AGREEMENT_M * 1e3:g} mm); "
           f"chewing at 30 fps, max hinge {np.rad2deg(max(p.hinge_rad for p in poses)):.1f} deg"
-          + (f", bending modulus {args.bend_modulus:g} N m" if args.bend_modulus else ""))
+          + (f", bending modulus {args.bend_modulus:g} N m" if args.bend_modulus else ", no bending term"))
     medians = {}
     for n in sizes:
         rows = _bench_size(n, solvers, args, poses, say)

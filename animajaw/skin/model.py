@@ -5,18 +5,19 @@ Modes (the paper's section 4):
   opening and closing, the paper's Fig. 3);
 - "chewing": the lips are rigid bodies moved kinematically and not solved (Fig. 4): the upper
   lip with the skull and the lower lip with the jaw. ``lower_lip`` chooses how the lower lip
-  follows the jaw: "sealed" (default) turns it by the jaw's hinge angle about the mouth line
-  (an axis parallel to the hinge through the centre of the slit), so the lips stay closed
-  while the chin drops and swings (the paper's "mouth stays closed"); "jaw" carries it rigidly by
-  ``lower_jaw_transform`` exactly like the mandible (the mouth then opens with the teeth).
+  follows the jaw: "sealed" (default) turns it by half the jaw's hinge angle
+  (``SEALED_LIP_TURN``) about the mouth line (an axis parallel to the hinge through the centre
+  of the slit), so the lips stay closed while the chin drops and swings (the paper's "mouth
+  stays closed"); "jaw" carries it rigidly by ``lower_jaw_transform`` exactly like the mandible
+  (the mouth then opens with the teeth). Each lip's anchors move with it, blended into the
+  jaw's field over ``CHEWING_LIP_BLEND_M`` (``lip_weights``).
 
 The chewing mode is made for a chewing gape: its sealed lips keep the skin connected (no
-triangle turned over, skin springs under 4x their length) up to ``CHEWING_MAX_HINGE_RAD`` = 18
-degrees of hinge at every lateral shift and protrusion allowed there (tested at 900 and 5k
-nodes); a human chew gapes 15-20 mm (9-12 degrees) and ``animajaw.motions.chewing.chew`` at most
-25 mm (15 degrees). Beyond about 20 degrees the turned lower lip lifts its corners above the
-upper lip's and the corner triangles fold over (measured), so wider openings belong to the open
-mode (``render.skinstream`` switches to it there).
+triangle turned over, skin springs under 2.6x their length) up to ``CHEWING_MAX_HINGE_RAD`` = 18
+degrees of hinge at every lateral shift and protrusion allowed there (tested at 900, 5k and
+20k nodes); a human chew gapes 15-20 mm (9-12 degrees) and ``animajaw.motions.chewing.chew`` at
+most 25 mm (15 degrees). Wider openings belong to the open mode (``render.skinstream``
+switches to it there).
 
 In every mode the outer rim (top, sides, base of the neck) is held by its anchors' blend of
 skull and jaw, and the Adam's-apple nodes move kinematically like their anchors: the throat

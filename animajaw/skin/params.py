@@ -16,38 +16,29 @@ millimetres (membrane smoothing length sqrt(k / (2 kappa)) = 2.7 mm).
 Buckling: with rest lengths equal to the initial lengths the spring set has no bending
 stiffness and wrinkles at grid scale as soon as the skin is compressed (see
 shared/reference/skin-physics.md; measured here too: negative Hessian eigenvalues under the
-chin at 1.5 degrees and Newton stalling). animajaw uses *skin pre-tension*: the skin-skin rest
-lengths are ``pretension_ratio`` = 0.8 of the initial lengths (none on the lips, ramping up
-around them: ``springs.pretension_ratios``), so the membrane is under tension and takes 20% of
-compression before it can buckle. When the mouth opens wide the chin swings back towards the
-neck and compresses the skin under it: with 0.9 it folded from about 24 degrees of hinge (open
-mode, together with the region and blending faults fixed in ``headgen``, ``regions`` and
-``model``); with 0.8 it holds out to the envelope's extremes (37 degrees at both ends of the
-coupled translation, protrusion, lateral shift at half opening) at 900 and 5k nodes (measured;
-tests/test_skin_physics.py). The optional bending term, "flap" springs across every
-interior edge joining the two opposite vertices (``bend_stiffness_n_m`` > 0, e.g. 20 N/m), is
-off by default: it did not change the tested range and costs 60% more time per frame
-(measured: 47 against 29 ms at 5k nodes). With or without it, full
-opening combined with the full +-10 mm lateral shift folded at the mouth corners from 34-35
-degrees at 5k nodes; the envelope's lateral bounds now narrow with opening (+-4 mm at 37 degrees,
-``kinematics.envelope.PHYSIOLOGICAL``), and the whole envelope holds at 900 and 5k nodes
-(tested). Finer faces fold at wide opening: 10k nodes from 30.5 degrees of hinge, 20k from 20
-(measured along the envelope's widest opening, open mode; chewing mode at 20k from 12.5). The
-cause: a membrane of springs has no bending stiffness, so under compression nothing resists a
-wrinkle at the grid scale but the node's own anchor springs, which shrink with the node's area.
-The kinematic inner layer is itself strained where the jaw weight changes (an anchor partly
-carried turns by its weight times the hinge angle: |grad w| ~ 20-30 /m under the chin and at the
-jaw line, anchor edges compressed to 5% and stretched 8x at 28 degrees at 10k nodes), and the
-skin follows it into folds. Neither the flap springs, stiffer anchors (8e6: from 27.5 degrees),
-smoothed anchor normals nor a narrower blend cured it; a wider blend (0.07-0.09 m) does at 10k
-but leaves the chin carried at only 38-53 % of the jaw's motion (72 % now). What cures it is
-bending: ``bend_modulus_n_m`` = 7e-4 (``energy.Bending``) keeps the 10k and 20k faces free of
-folds to the widest opening in open mode (tested at 10k), at about twice the cost per frame; the
-mouth corners, the tips of the slit, then carry the largest stretch (4.1x at 10k, 2.6x at 20k),
-and the chewing mode's sealed lips stretch past 4x from 7 degrees at 20k (measured). It is off
-by default: the paper's spring set alone, validated to 5k nodes. The generated shape is therefore not exactly the
-rest state: the simulator first settles the rest pose (the skin moves about 2 mm towards its
-anchors).
+chin at 1.5 degrees and Newton stalling). Two things hold it:
+- *skin pre-tension*: the skin-skin rest lengths are ``pretension_ratio`` = 0.8 of the initial
+  lengths (none on the lips, ramping up around them: ``springs.pretension_ratios``), so the
+  membrane takes 20% of compression before it can buckle;
+- *bending* (``bend_modulus_n_m`` = 7e-4 N m, on by default; ``energy.Bending``): under
+  compression nothing else resists a wrinkle at the grid scale but each node's own anchor
+  springs, which shrink with the node's area, so with the springs alone the finer the face the
+  sooner it folds (10k nodes from 30.5 degrees of hinge, 20k from 20, chewing mode at 20k from
+  11, measured). A bending modulus is the skin's own (E about 1 MPa, 2 mm thick) and gives the
+  same physics at every resolution. It costs 1.35x the springs alone per frame at 5k nodes
+  (44.6 against 33.1 ms, ``animajaw bench skin --sizes 5000 --solvers newton --bend-modulus 0``
+  against the default). 0 gives the paper's spring set alone.
+
+With both, and the face built as ``headgen``, ``regions`` and ``face`` describe (evenly spaced
+rows at the mouth, the lips' jaw weights tied at the corners, the inner layer offset along
+smoothed normals) and the chewing lips carrying their own anchors (``model.lip_weights``), the
+skin stays connected over the whole pose envelope from 900 to 20k nodes, in both modes: no
+triangle turned over, skin springs under 2.7x in open mode and 2.3x in chewing mode (measured;
+tests/test_skin_physics.py walks every extreme at 900 and 5k nodes and the hardest at 20k). The
+flap springs (``bend_stiffness_n_m`` > 0, e.g. 20 N/m), an older bending term, are off.
+
+The generated shape is not exactly the rest state: the simulator first settles the rest pose
+(the skin moves about 2 mm towards its anchors).
 """
 
 from __future__ import annotations
@@ -63,9 +54,9 @@ class SkinParams:
     skin_stiffness_n_m: each skin-skin (neighbour) spring, N/m.
     bend_stiffness_n_m: each flap (bending) spring, N/m; 0 (default) leaves them out.
     bend_modulus_n_m: bending modulus D (N m) of the skin relative to its inner layer
-        (``energy.Bending``: D/2 int |lap(skin - anchor) - its rotated rest value|^2); 0 (default)
-        is the paper's spring set alone. 7e-4 N m (E about 1 MPa, 2 mm thick) removes the folds
-        of finer faces (measured: see below), at about twice the cost per frame.
+        (``energy.Bending``: D/2 int |lap(skin - anchor) - its rotated rest value|^2); 7e-4 N m
+        (E about 1 MPa, 2 mm thick) by default, which keeps faces finer than 5k nodes from
+        folding (see above); 0 is the paper's spring set alone.
     anchor_stiffness_n_m3: own-anchor spring stiffness per unit of the node's area (N/m per m^2).
     neighbour_anchor_stiffness_n_m3: the same for the springs to the neighbours' anchors (shared
         between the node's neighbours).
@@ -77,6 +68,10 @@ class SkinParams:
         ``pretension_ratio`` (see ``springs.pretension_ratios``); 0 for pre-tension everywhere.
     jaw_blend_radius_m: distance over which the anchors' jaw weight blends from skull (0) to jaw
         (1) across region boundaries (mouth corners, jaw line, under the chin).
+    lip_tie_fraction: the lips' jaw weights are tied across the slit from each corner over this
+        fraction of the mouth's half-width (``regions.lip_ties``); 0 for none.
+    inner_smoothing_m: the inner layer is offset along the vertex normals smoothed over this
+        distance (``face.inner_normals``); 0 for the skin's own normals.
     """
 
     areal_density_kg_m2: float = 3.3
