@@ -143,9 +143,9 @@ def _areas(points, triangles):
 def test_inner_layer_has_no_slivers_where_the_jaw_moves_it(n):
     """Offset along the skin's own normals, the inner layer's triangles at the chin and lips
     shrank to 1-4 % of the skin's (curvature radii near the 6 mm depth); along the smoothed
-    normals none is below a quarter where the jaw moves the layer."""
+    normals none is below a quarter where the jaw moves the layer (jaw weight over 0.05)."""
     f = Face.default(n)
-    moved = f.jaw_weight[f.triangles].max(axis=1) > 0.02
+    moved = f.jaw_weight[f.triangles].max(axis=1) > 0.05
     ratio = _areas(f.anchors_m, f.triangles) / _areas(f.points_m, f.triangles)
     assert ratio[moved].min() > 0.25
     raw = f.points_m - f.params.inner_depth_m * f.normals

@@ -442,3 +442,34 @@ def test_chewing_lips_carry_their_own_anchors(chewing):
     now = np.linalg.norm(x[n:][e[:, 0]] - x[n:][e[:, 1]], axis=1)
     rest = np.linalg.norm(f.anchors_m[e[:, 0]] - f.anchors_m[e[:, 1]], axis=1)
     assert (now / rest).max() < 2.5
+
+
+def test_the_jaw_bones_stay_under_the_skin_at_wide_opening(faces):
+    """Open mode, 5k nodes, out to the widest opening: no point of the mandible or the lower
+    teeth comes out through the skin by more than 1 mm (signed distance to the skin surface,
+    pyvista's implicit distance). With the chin's tissue carried at 0.72 of the jaw's motion the
+    mandible came out under the chin by 6.8 mm at 35 degrees (measured)."""
+    pv = pytest.importorskip("pyvista")
+    model = SkinModel(faces[5000], "open")
+    n = model.n_skin
+    target = EXTREMES["open"]["widest-retruded"]
+    sim = SkinSimulator(model, "newton", tol_n=TOL_N)
+    cells = np.column_stack([np.full(len(model.face.triangles), 3), model.face.triangles]).ravel()
+    steps = 74
+    worst = -1.0
+    for k in range(1, steps + 1):
+        f = k / steps
+        pose = JawPose(f * target.hinge_rad, tuple(f * np.array(target.translation_m)))
+        frame = sim.step(pose)
+        if k % 8 and k != steps:
+            continue
+        skin = pv.PolyData(frame.positions_m[:n], cells)
+        bones = model.bone_positions(pose)
+        for name in ("mandible", "lower_teeth"):
+            d = pv.PolyData(bones[name]).compute_implicit_distance(skin)["implicit_distance"]
+            worst = max(worst, float(d.max()))
+    assert worst < 1e-3, worst
+    # and the sign is the right way round: the bones lie inside, a few millimetres deep at rest
+    skin = pv.PolyData(sim.rest_m[:n], cells)
+    rest = pv.PolyData(model.bone_positions(JawPose())["mandible"]).compute_implicit_distance(skin)
+    assert rest["implicit_distance"].max() < -1e-3

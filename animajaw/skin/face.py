@@ -163,7 +163,8 @@ class Face:
         edge_m = float(np.median(np.linalg.norm(pts[edges[:, 0]] - pts[edges[:, 1]], axis=1)))
         pairs = _lip_pairs(pts, lab, on_boundary)
         ties = R.lip_ties(pts, pairs, n, params.lip_tie_fraction)
-        jaw_w = R.jaw_weights(lab, adj, params.jaw_blend_radius_m, edge_m, rim, ties)
+        jaw_w = R.jaw_weights(lab, adj, params.jaw_blend_radius_m, edge_m, rim, ties,
+                              params.jaw_weight_smoothing_m)
         throat_s, throat_a = R.throat_weights(pts, lab, adj, params.jaw_blend_radius_m, edge_m)
         centre = pts[pairs.ravel()].mean(axis=0)
         return cls(

@@ -72,6 +72,8 @@ class SkinParams:
         fraction of the mouth's half-width (``regions.lip_ties``); 0 for none.
     inner_smoothing_m: the inner layer is offset along the vertex normals smoothed over this
         distance (``face.inner_normals``); 0 for the skin's own normals.
+    jaw_weight_smoothing_m: the jaw weights, face and throat blended, are smoothed over this
+        distance at last (``regions.jaw_weights``).
     """
 
     areal_density_kg_m2: float = 3.3
@@ -88,6 +90,7 @@ class SkinParams:
     lip_relief_m: float = 0.02
     lip_tie_fraction: float = 0.35
     inner_smoothing_m: float = 0.01
+    jaw_weight_smoothing_m: float = 0.03
 
     def __post_init__(self):
         for name in (

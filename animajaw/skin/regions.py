@@ -51,8 +51,10 @@ def adjacency(n_nodes: int, edges: np.ndarray) -> sp.csr_matrix:
     return (a + a.T).tocsr()
 
 
-def diffuse(values: np.ndarray, adj: sp.csr_matrix, radius_m: float, edge_m: float) -> np.ndarray:
-    """Smooth ``values`` (n,) by Jacobi averaging over neighbours.
+def diffuse(values: np.ndarray, adj: sp.csr_matrix, radius_m: float, edge_m: float,
+            fixed: np.ndarray | None = None) -> np.ndarray:
+    """Smooth ``values`` (n,) by Jacobi averaging over neighbours; ``fixed`` (n,) bool nodes
+    keep their values.
 
     Diffusion spreads about edge_m * sqrt(iterations), so the iteration count is chosen from
     the physical ``radius_m`` and the typical edge length: the blend has the same width in
@@ -62,8 +64,11 @@ def diffuse(values: np.ndarray, adj: sp.csr_matrix, radius_m: float, edge_m: flo
     deg = np.asarray(adj.sum(axis=1)).ravel()
     deg[deg == 0] = 1.0
     w = np.asarray(values, dtype=float).copy()
+    keep = None if fixed is None else w[fixed].copy()
     for _ in range(iterations):
         w = 0.5 * w + 0.5 * (adj @ w) / deg
+        if keep is not None:
+            w[fixed] = keep
     return w
 
 
@@ -93,21 +98,32 @@ def lip_ties(points: np.ndarray, lip_pairs: np.ndarray, n_nodes: int, fraction: 
 
 
 def jaw_weights(labels: np.ndarray, adj: sp.csr_matrix, radius_m: float, edge_m: float,
-                rim: np.ndarray | None = None, ties: sp.csr_matrix | None = None):
+                rim: np.ndarray | None = None, ties: sp.csr_matrix | None = None,
+                smooth_m: float = 0.0):
     """Anchor jaw weights (n,) in [0, 1]: 1 in the jaw regions, blended across boundaries.
 
-    The face blends by diffusion over ``radius_m``. The throat (throat and Adam's apple labels)
+    The face blends by diffusion over ``radius_m``, among the face's nodes only when the throat
+    has its own blend: diffused into the throat as well, the jaw weight fell to 0.72 at the chin
+    and the mandible showed through the skin under it at wide opening (6.8 mm at 35 degrees,
+    5k nodes; 0.83 and none without, measured). The throat (throat and Adam's apple labels)
     takes the harmonic interpolation between the jaw regions above it and 0 on its held ``rim``
     (the base and sides of the neck, carried by the torso): the blend is spread over the whole
     neck, as evenly as the mesh allows, instead of over the blend radius below the chin.
-    ``ties`` (see ``lip_ties``) join the lips across the slit for the face's blend. When
+    ``ties`` (see ``lip_ties``) join the lips across the slit for the face's blend. Last, the
+    whole field is smoothed over ``smooth_m``: the face's blend ends flat at the throat and the
+    throat's starts steep, and at 20k nodes the skin folded at that kink under the chin (from
+    33.5 degrees with the full lateral shift, measured; 0.015 m: from 36; 0.03 m: none). When
     the jaw opens wide the chin swings back towards the neck; a short blend there crushed the
     skin at the neck-chin angle into folds (inverted triangles from 19 degrees at 5k nodes,
     measured).
     """
     w0 = np.isin(labels, JAW_REGIONS).astype(float)
-    w = np.clip(diffuse(w0, adj if ties is None else adj + ties, radius_m, edge_m), 0.0, 1.0)
     throat = np.isin(labels, (THROAT, ADAMS_APPLE))
+    links = links_all = adj if ties is None else adj + ties
+    if rim is not None and throat.any():  # the throat takes its own blend below
+        keep = sp.diags((~throat).astype(float))
+        links = (keep @ links @ keep).tocsr()
+    w = np.clip(diffuse(w0, links, radius_m, edge_m), 0.0, 1.0)
     if rim is None or not throat.any():
         return w
     held = np.asarray(rim, dtype=bool) & throat
@@ -120,6 +136,8 @@ def jaw_weights(labels: np.ndarray, adj: sp.csr_matrix, radius_m: float, edge_m:
     a = lap[unknown][:, unknown].tocsc()
     b = -(lap[unknown][:, known] @ w[known])
     w[unknown] = spla.spsolve(a, b)
+    if smooth_m > 0:  # round off the kink where the face's blend meets the throat's
+        w = diffuse(w, links_all, smooth_m, edge_m, fixed=held)
     return np.clip(w, 0.0, 1.0)
 
 
