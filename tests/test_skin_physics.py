@@ -208,8 +208,8 @@ def test_symmetric_pose_gives_a_mirror_symmetric_face(opening):
 #: 2.5x (5k) and 2.6x (20k) at 37 degrees of hinge (measured). Chewing mode keeps the lips
 #: sealed (rigid lips, the lower one turned about the mouth line), so it is tested to
 #: CHEWING_MAX_HINGE_RAD (18 degrees; a closed-mouth chew gapes about 10): the skin between the
-#: lower lip and the dropped chin stretches to 2.2-2.3x there (5k to 20k, measured).
-MAX_STRETCH = {"open": 2.8, "chewing": 2.6}
+#: lower lip and the dropped chin stretches to 1.6x (5k) and 1.75x (20k) there (measured).
+MAX_STRETCH = {"open": 2.8, "chewing": 2.0}
 
 
 def _no_inverted_triangles(model, rest, x):
@@ -430,13 +430,16 @@ def test_chewing_lips_carry_their_own_anchors(chewing):
     off = x[:n] - x[n:]
     rest_off = f.points_m - f.anchors_m
     assert np.abs(np.linalg.norm(off[upper | lower], axis=1) - np.linalg.norm(rest_off[upper | lower], axis=1)).max() < 1e-9
-    # far from the lips (the chin, 3 cm below the mouth) the anchors follow the jaw's blend alone
-    from animajaw.skin.model import blended_jaw_motion
-    chin = np.flatnonzero((np.abs(f.anchors_m[:, 0]) < 0.01) & (f.anchors_m[:, 1] < -0.08) & (f.labels == R.LOWER_FACE))
+    # beyond the blend from the lips (under the chin and along the jaw line) the anchors follow
+    # the jaw's field alone
+    from animajaw.skin.model import CHEWING_LIP_BLEND_M, blended_jaw_motion
+    lips = f.anchors_m[upper | lower]
+    far = cKDTree(lips).query(f.anchors_m)[0] > CHEWING_LIP_BLEND_M
+    chin = np.flatnonzero(far & (f.labels == R.LOWER_FACE))
     assert chin.size
     jaw = blended_jaw_motion(pose, f.pivot_m, f.anchors_m, f.jaw_weight)
     assert np.abs(x[n:][chin] - jaw[chin]).max() < 1e-12
-    # the inner layer stays in one piece: no anchor edge stretched past 2.5x (2.1x measured,
+    # the inner layer stays in one piece: no anchor edge stretched past 2.5x (2.0x measured,
     # between the sealed lower lip and the dropping chin)
     e = f.edges
     now = np.linalg.norm(x[n:][e[:, 0]] - x[n:][e[:, 1]], axis=1)

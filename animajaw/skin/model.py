@@ -13,7 +13,7 @@ Modes (the paper's section 4):
   jaw's field over ``CHEWING_LIP_BLEND_M`` (``lip_weights``).
 
 The chewing mode is made for a chewing gape: its sealed lips keep the skin connected (no
-triangle turned over, skin springs under 2.6x their length) up to ``CHEWING_MAX_HINGE_RAD`` = 18
+triangle turned over, skin springs under 2x their length) up to ``CHEWING_MAX_HINGE_RAD`` = 18
 degrees of hinge at every lateral shift and protrusion allowed there (tested at 900, 5k and
 20k nodes); a human chew gapes 15-20 mm (9-12 degrees) and ``animajaw.motions.chewing.chew`` at
 most 25 mm (15 degrees). Wider openings belong to the open mode (``render.skinstream``
@@ -52,7 +52,11 @@ LOWER_LIP_MODES = ("sealed", "jaw")
 #: lip's and the triangles there folded over from 16 degrees at 10k nodes (measured).
 SEALED_LIP_TURN = 0.5
 #: Chewing mode: distance over which the anchors pass from a rigid lip's motion to the jaw's.
-CHEWING_LIP_BLEND_M = 0.03
+#: Over 3 cm the lower lip's blend ended at the chin, where the jaw carries the most, and the
+#: skin under the chin sat near buckling (negative curvature; Newton took 7-45 iterations on
+#: some chewing frames at 20k nodes, measured); over 5 cm every frame takes 2-4 and the skin
+#: between lip and chin stretches less (1.6x against 2.3x at 5k nodes, 18 degrees).
+CHEWING_LIP_BLEND_M = 0.05
 
 
 def lip_weights(face: Face, radius_m: float):

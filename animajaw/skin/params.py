@@ -33,7 +33,7 @@ With both, and the face built as ``headgen``, ``regions`` and ``face`` describe 
 rows at the mouth, the lips' jaw weights tied at the corners, the inner layer offset along
 smoothed normals) and the chewing lips carrying their own anchors (``model.lip_weights``), the
 skin stays connected over the whole pose envelope from 900 to 20k nodes, in both modes: no
-triangle turned over, skin springs under 2.7x in open mode and 2.3x in chewing mode (measured;
+triangle turned over, skin springs under 2.7x in open mode and 2x in chewing mode (measured;
 tests/test_skin_physics.py walks every extreme at 900 and 5k nodes and the hardest at 20k). The
 flap springs (``bend_stiffness_n_m`` > 0, e.g. 20 N/m), an older bending term, are off.
 

@@ -22,7 +22,9 @@ method:
   projected Hessian at the rest pose: fewer iterations still, but each triangular solve costs
   ten matrix products here;
 - the Hessian is assembled once per iteration with a precomputed block pattern, and kept for
-  the last iterations once the residual is within ``reuse_below`` tolerances;
+  the last iterations once the residual is within ``reuse_below`` tolerances, unless the step
+  it gave cut the residual by less than 4x (a kept Hessian from too far away converged
+  linearly, at half the residual per iteration: 7 iterations on a 20k chewing frame against 5);
 - a backtracking (Armijo) line search on the energy: a step is taken only if the energy
   decreases, so the energy never increases along the iterations;
 - the caller warm-starts from the previous frame moved by the anchors' rigid motion.
@@ -169,12 +171,13 @@ class NewtonSolver:
         budget = max_inner if max_inner is not None else 10**9
         exact_ok = True
         h = None
+        stale = False  # the kept Hessian did not cut the residual by 4x: assemble it afresh
         while residual >= self.tol_n and it < self.max_iter and inner < budget:
             # the exact Hessian (quadratic convergence near rest); once it has shown itself not
             # positive definite in this call (compressed springs far from rest), the projected
             # one, which always is
             # near rest the Hessian hardly changes: keep the last one for the final polish
-            if h is None or residual > self.reuse_below * self.tol_n or not exact_ok:
+            if h is None or residual > self.reuse_below * self.tol_n or not exact_ok or stale:
                 h = sys_.hessian(x_all, project=self.project or not exact_ok, geometry=geom,
                                  bending=False)
                 apply_h = sys_.product(h)
@@ -219,7 +222,8 @@ class NewtonSolver:
             log.debug("newton it %d: cg %d alpha %.3g residual %.3g", it, used, alpha, _max_norm(f_new))
             x_all, energy, force, geom = trial, e_new, f_new, g_new
             energies.append(energy)
-            residual = _max_norm(force)
+            previous, residual = residual, _max_norm(force)
+            stale = residual > 0.25 * previous
         info = SolveInfo(it, inner, residual, energy, 0.0, residual < self.tol_n,
                          tuple(energies) if record else ())
         return x_all[free], info
