@@ -102,7 +102,7 @@ def test_bench_skin_prints_every_solver_checked_against_the_reference(bend):
                       rf"max \|x - x_ref\| {number} mm\s+ok", out, re.M)
         assert m, (solver, out)
         assert float(m.group(3)) < 0.1
-    assert re.search(r"^  live\s+frames.*fixed budget of 2 Newton steps, 30 CG iterations", out, re.M)
+    assert re.search(r"^  live\s+frames.*fixed budget of 1 Newton steps, 20 CG iterations", out, re.M)
     assert re.search(rf"ratio rk4 / newton .* wall {number}x", out)
     assert re.search(r"live: jaw stopped at frame \d+; at rest", out)
     assert ("bending modulus" in out) == (bend != "0")

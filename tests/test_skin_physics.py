@@ -391,13 +391,13 @@ def test_live_mode_reaches_rest_within_a_few_frames_after_the_jaw_stops(chewing)
     sim = SkinSimulator(chewing, "live", tol_n=TOL_N, live_budget=6)
     hold = traj.pose(7)  # near maximum gape
     moving = [sim.step(traj.pose(i)).diagnostics for i in range(1, 8)]
-    # the fixed budget: at most 2 Newton steps and 6 CG iterations a frame, so not at rest
+    # the fixed budget: one Newton step and at most 6 CG iterations a frame, so not at rest
     # while the jaw moves, but the residual is reported
-    assert all(d.iterations <= 2 and d.inner <= 6 for d in moving)
+    assert all(d.iterations <= 1 and d.inner <= 6 for d in moving)
     assert not moving[-1].converged and moving[-1].residual_n > TOL_N
     held = [sim.step(hold).diagnostics for _ in range(6)]
     residuals = [d.residual_n for d in held]
-    assert all(d.iterations <= 2 and d.inner <= 6 for d in held)
+    assert all(d.iterations <= 1 and d.inner <= 6 for d in held)
     assert residuals[-1] < TOL_N
     assert min(i for i, r in enumerate(residuals) if r < TOL_N) <= 4
 

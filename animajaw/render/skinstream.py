@@ -63,7 +63,7 @@ class SkinStream:
     """Steps the skin through the poses of one source. ``step(pose, part)`` -> SkinState."""
 
     def __init__(self, models: FaceModels, mode: str = "auto", solver: str = "newton",
-                 live_budget: int = 30, tol_n: float = 1e-5):
+                 live_budget: int = 20, tol_n: float = 1e-5):
         mode_for(mode, "")  # validate early
         self.models = models
         self.mode = mode

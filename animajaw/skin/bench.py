@@ -33,8 +33,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--tol", type=float, default=1e-5, help="rest tolerance, N")
     parser.add_argument("--cap-s", type=float, default=60.0,
                         help="time cap per explicit solver and size, seconds")
-    parser.add_argument("--live-budget", type=int, default=30,
-                        help="CG iterations per live frame (in at most 2 Newton steps)")
+    parser.add_argument("--live-budget", type=int, default=20,
+                        help="CG iterations per live frame (in one Newton step)")
     parser.add_argument("--bend-modulus", type=float, default=None, metavar="N_M",
                         help="skin bending modulus, N m (default: SkinParams', 7e-4; 0: the paper's "
                         "springs alone)")

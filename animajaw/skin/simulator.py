@@ -8,6 +8,8 @@ Solvers by name:
   stops, because each frame starts where the last one ended. Capping the CG iterations alone
   left the frames that needed a third or fourth Newton step (Hessian and line search) over the
   33 ms of a 30 fps frame at 5k nodes (worst 41 ms against 31 ms with two steps, measured);
+  with the bending term two steps took 33-53 ms a frame, one step and 20 CG iterations 20-28
+  ms (residual about 4e-4 N while the jaw moves, at rest 2 frames after it stops; measured);
 - "rk4", "midpoint", "euler": the paper's explicit integrators with "tuned" damping;
   "rk4-paper" etc. with the paper's per-node critical damping.
 
@@ -77,8 +79,8 @@ class SkinSimulator:
     """Steps a ``SkinModel`` through poses. See the module docstring for the solvers."""
 
     def __init__(self, model: SkinModel, solver: str = "newton", tol_n: float = 1e-5,
-                 live_budget: int = 30, clock=None, extrapolate: bool = True,
-                 live_newton: int = 2, **solver_options):
+                 live_budget: int = 20, clock=None, extrapolate: bool = True,
+                 live_newton: int = 1, **solver_options):
         self.model = model
         self.solver_name = solver
         self.tol_n = tol_n
