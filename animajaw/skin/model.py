@@ -5,8 +5,8 @@ Modes (the paper's section 4):
   opening and closing, the paper's Fig. 3);
 - "chewing": the lips are rigid bodies moved kinematically and not solved (Fig. 4): the upper
   lip with the skull and the lower lip with the jaw. ``lower_lip`` chooses how the lower lip
-  follows the jaw: "sealed" (default) turns it by half the jaw's hinge angle
-  (``SEALED_LIP_TURN``) about the mouth line (an axis parallel to the hinge through the centre
+  follows the jaw: "sealed" (default) turns it by a share of the jaw's hinge angle
+  (``SEALED_LIP_TURN``, 0.35) about the mouth line (an axis parallel to the hinge through the centre
   of the slit), so the lips stay closed while the chin drops and swings (the paper's "mouth
   stays closed"); "jaw" carries it rigidly by ``lower_jaw_transform`` exactly like the mandible
   (the mouth then opens with the teeth). Each lip's anchors move with it, blended into the
@@ -48,9 +48,12 @@ LOWER_LIP_MODES = ("sealed", "jaw")
 
 
 #: Chewing mode, sealed lips: the lower lip turns by this fraction of the hinge angle about the
-#: mouth line. Turned by the whole angle, its corners (behind the axis) rose above the upper
-#: lip's and the triangles there folded over from 16 degrees at 10k nodes (measured).
-SEALED_LIP_TURN = 0.5
+#: mouth line. Its corners lie behind the axis and rise as it turns, against the upper lip's
+#: (held) where the two share triangles past the corners: turned by the whole angle those
+#: triangles folded over from 16 degrees at 10k nodes, by half from 13.5 degrees at 50k (the
+#: finer, the smaller the motion that turns them over), by 0.35 not at all to 18 degrees at
+#: 5k, 20k or 50k nodes (measured).
+SEALED_LIP_TURN = 0.35
 #: Chewing mode: distance over which the anchors pass from a rigid lip's motion to the jaw's.
 #: Over 3 cm the lower lip's blend ended at the chin, where the jaw carries the most, and the
 #: skin under the chin sat near buckling (negative curvature; Newton took 7-45 iterations on
