@@ -476,3 +476,26 @@ def test_the_jaw_bones_stay_under_the_skin_at_wide_opening(faces):
     skin = pv.PolyData(sim.rest_m[:n], cells)
     rest = pv.PolyData(model.bone_positions(JawPose())["mandible"]).compute_implicit_distance(skin)
     assert rest["implicit_distance"].max() < -1e-3
+
+
+def test_bending_turns_each_anchor_as_the_pose_moves_it(chewing):
+    """The bending targets use each anchor's own turn: in chewing mode the upper lip's are not
+    turned, the sealed lower lip's by its share of the hinge, the jaw-carried tissue beyond
+    the lips' blend by its jaw weight times the hinge."""
+    from animajaw.kinematics.pose import hinge_rotation
+    from animajaw.skin.model import CHEWING_LIP_BLEND_M, SEALED_LIP_TURN
+
+    f, n = chewing.face, chewing.n_skin
+    bend = chewing.system.bending
+    pose = JawPose(np.deg2rad(15.0))
+    target = bend.targets(chewing.kinematic_positions(pose)[n:])
+    rest = bend.area[:, None] * bend.target_rest
+    upper, lower = f.labels == R.UPPER_LIP, f.labels == R.LOWER_LIP
+    assert np.abs(target[upper] - rest[upper]).max() < 1e-15
+    turned = rest[lower] @ hinge_rotation(SEALED_LIP_TURN * pose.hinge_rad).T
+    assert np.abs(target[lower] - turned).max() < 1e-15
+    far = cKDTree(f.anchors_m[upper | lower]).query(f.anchors_m)[0] > CHEWING_LIP_BLEND_M
+    i = np.flatnonzero(far & (f.labels == R.LOWER_FACE))[0]
+    own = hinge_rotation(f.jaw_weight[i] * pose.hinge_rad) @ rest[i]
+    assert np.abs(target[i] - own).max() < 1e-15
+    assert np.abs(target[lower] - rest[lower]).max() > 1e-12  # they did turn

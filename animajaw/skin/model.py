@@ -181,6 +181,10 @@ class SkinModel:
         bending = self.system.bending
         if bending is not None:  # each anchor turns by its share of the hinge, about x
             angle = w * pose.hinge_rad
+            if self.mode == "chewing":  # as its anchor moves: the lips' turns blended in
+                lip_turn = pose.hinge_rad * (1.0 if self.lower_lip == "jaw" else SEALED_LIP_TURN)
+                up, low = self._upper_lip_weight, self._lower_lip_weight
+                angle = (1.0 - up - low) * angle + low * lip_turn
             c, s = np.cos(angle), np.sin(angle)
             rot = np.zeros((n, 3, 3))
             rot[:, 0, 0] = 1.0
