@@ -110,7 +110,8 @@ def run(args) -> int:
         print(f"animajaw simulate: warning: the skin folded (triangles turned over) in {len(folded)} of "
               f"{len(frames)} frames, from frame {folded[0]} (t = {t[folded[0]]:.3f} s, hinge "
               f"{np.degrees(frames[folded[0]].pose.hinge_rad):.1f} deg), at most {worst.diagnostics.folded} "
-              f"triangles; faces above 5,000 nodes fold at wide opening (see animajaw/skin/params.py)",
+              f"triangles; with --bend-modulus 0, faces above 5,000 nodes fold at wide opening "
+              f"(see animajaw/skin/params.py)",
               file=sys.stderr)
     if args.vtu_dir:
         print(save_vtu_series(args.vtu_dir, model, frames, t))

@@ -1,5 +1,5 @@
 """Energy, forces and the sparse Hessian of a spring network over its free nodes (vectorised),
-optionally with a bending term (:class:`Bending`, off by default: the paper's springs alone).
+optionally with a bending term (:class:`Bending`; the skin model adds it unless its modulus is 0).
 
 For a spring joining points a and b with l = x_a - x_b, rest length r and stiffness k:
 

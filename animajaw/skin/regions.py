@@ -105,7 +105,7 @@ def jaw_weights(labels: np.ndarray, adj: sp.csr_matrix, radius_m: float, edge_m:
     The face blends by diffusion over ``radius_m``, among the face's nodes only when the throat
     has its own blend: diffused into the throat as well, the jaw weight fell to 0.72 at the chin
     and the mandible showed through the skin under it at wide opening (6.8 mm at 35 degrees,
-    5k nodes; 0.83 and none without, measured). The throat (throat and Adam's apple labels)
+    5k nodes; 0.76 and at most 0.1 mm out without, after the smoothing below, measured). The throat (throat and Adam's apple labels)
     takes the harmonic interpolation between the jaw regions above it and 0 on its held ``rim``
     (the base and sides of the neck, carried by the torso): the blend is spread over the whole
     neck, as evenly as the mesh allows, instead of over the blend radius below the chin.
