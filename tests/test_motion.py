@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import cumulative_trapezoid
 
@@ -451,13 +451,17 @@ def test_time_based_move_through_dynamics_ends_at_the_set_time():
 @settings(max_examples=150, deadline=None)
 @given(start=st.floats(-1e5, 1e5), distance=st.floats(-2e4, 2e4),
        v0_raw=st.floats(-400, 400), pv=st.integers(1, 400), pa=st.integers(1, 200))
+@example(start=0.0, distance=0.0, v0_raw=1e-09, pv=1, pa=64)  # a brake shorter than 1e-9 ms
 def test_any_ramped_plan_is_continuous_bounded_and_ends_at_goal(start, distance, v0_raw, pv, pa):
     v0, a, vmax = v0_raw / 64, pa / 4096, pv / 64
     plan = plan_velocity_based(start, start + distance, v0, pv, pa)
     t = np.linspace(0.0, plan.duration_ms, 20001)
     dt = t[1] - t[0]
     s = plan.sample(t)
-    assert s.position_ticks[0] == pytest.approx(start) and s.velocity_tpms[0] == pytest.approx(v0)
+    # the plan drops pieces shorter than 1e-9 ms, so a start velocity that one such piece of
+    # braking removes (below a x 1e-9 ms) is not kept
+    assert s.position_ticks[0] == pytest.approx(start)
+    assert s.velocity_tpms[0] == pytest.approx(v0, abs=a * 1e-9)
     assert s.position_ticks[-1] == start + distance and s.velocity_tpms[-1] == 0
     assert np.all(np.abs(s.acceleration_tpms2) <= a * (1 + 1e-9))
     assert np.all(np.abs(s.velocity_tpms) <= max(abs(v0), vmax) * (1 + 1e-9))
