@@ -139,3 +139,31 @@ def limits(rng: Range) -> str:
     unit = f" {rng.unit}" if rng.unit else ""
     hi = f"{int(rng.hi)}" if float(rng.hi).is_integer() else f"{rng.hi:g}"
     return f"at most {hi}{unit}"
+
+
+def servo_spec(text: str) -> tuple[int, str]:
+    """An argparse type: ``ID:MODEL`` (ID 0-252, MODEL a firmware profile's key or model number)."""
+    from animajaw.profiles import available_profiles
+
+    sid, sep, model = text.partition(":")
+    if not sep or not sid.strip().isdigit() or not model.strip():
+        raise _value_error(text, "ID:MODEL, e.g. 1:xm430-w350")
+    value = int(sid)
+    if not 0 <= value <= 252:
+        raise _value_error(text, "an ID from 0 to 252")
+    known = list(available_profiles())
+    if model.strip().lower() not in known and not model.strip().isdigit():
+        raise _value_error(text, "a MODEL of animajaw profiles: " + ", ".join(known)
+                           + did_you_mean(model.strip(), known))
+    return value, model.strip()
+
+
+def servo_list(text: str) -> list[tuple[int, str]]:
+    """An argparse type: comma-separated ``ID:MODEL`` servos (see :func:`servo_spec`)."""
+    items = [t.strip() for t in text.split(",") if t.strip()]
+    if not items:
+        raise _value_error(text, "ID:MODEL,... e.g. 1:xm430-w350,2:xl330-m288")
+    try:
+        return [servo_spec(t) for t in items]
+    except argparse.ArgumentTypeError as exc:
+        raise argparse.ArgumentTypeError(f"= {text!r}: {str(exc).split(': ', 1)[-1]}") from None

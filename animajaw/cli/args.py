@@ -18,7 +18,7 @@ import re
 import sys
 
 from animajaw.argtypes import (baud, choice_of, integer, limits, name_list, number,  # noqa: F401
-                               number_list, size)
+                               number_list, servo_list, servo_spec, size)
 
 
 class Parser(argparse.ArgumentParser):

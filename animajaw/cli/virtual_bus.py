@@ -7,8 +7,8 @@ import json
 import signal
 import sys
 
-from animajaw.checks import Range, did_you_mean
-from animajaw.cli.args import baud, integer
+from animajaw.checks import Range
+from animajaw.cli.args import baud, integer, servo_spec
 from animajaw.errors import AnimajawError, OptionError
 
 TCP_PORT = Range(0, 65535, integer=True)
@@ -16,22 +16,6 @@ TCP_PORT = Range(0, 65535, integer=True)
 
 class ServoSpecError(AnimajawError, ValueError):
     pass
-
-
-def _servo_spec(text: str) -> tuple[int, str]:
-    from animajaw.profiles import available_profiles
-
-    sid, sep, model = text.partition(":")
-    if not sep or not sid.strip().isdigit() or not model.strip():
-        raise argparse.ArgumentTypeError(f"= {text!r}: expected ID:MODEL, e.g. 1:xm430-w350")
-    value = int(sid)
-    if not 0 <= value <= 252:
-        raise argparse.ArgumentTypeError(f"= {text!r}: expected an ID from 0 to 252")
-    known = list(available_profiles())
-    if model.strip().lower() not in known and not model.strip().isdigit():
-        raise argparse.ArgumentTypeError(f"= {text!r}: expected a MODEL of animajaw profiles: "
-                                         + ", ".join(known) + did_you_mean(model.strip(), known))
-    return value, model.strip()
 
 
 def register(sub) -> None:
@@ -43,7 +27,7 @@ def register(sub) -> None:
         "talk to them. Prints the device path and serves until SIGINT or SIGTERM; then, with "
         "--faults, says how many faults of each kind it injected.",
     )
-    p.add_argument("--servo", action="append", type=_servo_spec, required=True, metavar="ID:MODEL",
+    p.add_argument("--servo", action="append", type=servo_spec, required=True, metavar="ID:MODEL",
                    help="a servo to emulate (repeatable); MODEL is a profile key, see animajaw profiles")
     p.add_argument("--baud", type=baud, default=57600, help="baud rate the servos listen at (default 57600)")
     p.add_argument("--protocol", type=int, choices=(1, 2), default=None,

@@ -9,7 +9,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from animajaw.argtypes import baud, integer, number
+from animajaw.argtypes import baud, integer, number, servo_list
 from animajaw.checks import LATENCY_MS, MAX_DURATION_S, RATE_HZ, WATCHDOG_MS, Range
 from animajaw.control.bench import (BITS_PER_BYTE, DEFAULT_SERVOS, QUICK_SECONDS, QUICK_WIRE_SECONDS,
                                     RT_PRIORITY, STARTUP_LATENCY_MS, TARGET_P99_MS, TARGET_RATE_HZ, TARGET_SECONDS,
@@ -27,6 +27,11 @@ DESCRIPTION = ("Runs the real control loop with the real dynamixel-sdk against a
                "takes a few. Benchmarks print figures; they assert nothing.")
 
 
+def _servos(text: str) -> str:
+    servo_list(text)  # checked: IDs 0-252, known models
+    return text
+
+
 def add_arguments(p) -> None:
     seconds = number(Range(0.0, MAX_DURATION_S, "s", lo_open=True))
     p.add_argument("--rate", type=number(RATE_HZ), default=TARGET_RATE_HZ, metavar="HZ",
@@ -34,7 +39,7 @@ def add_arguments(p) -> None:
     p.add_argument("--seconds", type=seconds, default=TARGET_SECONDS,
                    help="length of the rate run (default 60)")
     p.add_argument("--baud", type=baud, default=DEFAULT_BAUD_BPS, help=f"bus baud rate (default {DEFAULT_BAUD_BPS})")
-    p.add_argument("--servos", default=DEFAULT_SERVOS, metavar="ID:MODEL,...",
+    p.add_argument("--servos", type=_servos, default=DEFAULT_SERVOS, metavar="ID:MODEL,...",
                    help=f"servos of the virtual bus; they must match --rig (default {DEFAULT_SERVOS})")
     p.add_argument("--rig", default="bench-4servo", help="rig file or name (default bench-4servo)")
     p.add_argument("--wire-seconds", type=seconds, default=10.0,

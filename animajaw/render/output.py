@@ -147,6 +147,13 @@ def output_kind(out) -> str:
     if suffix == ".gif":
         return "gif"
     if suffix == ".png" or path.is_dir() or suffix == "":
+        try:  # a pattern must give one distinct name per frame
+            names = {png_name(out, 0), png_name(out, 1)}
+        except (TypeError, ValueError, KeyError, IndexError):
+            names = set()
+        if len(names) != 2:
+            raise DataFileError(path, "--out", str(out), "a PNG pattern with one number in it, "
+                                "e.g. frame_%05d.png or frame_{:05d}.png, a plain .png or a folder")
         return "pattern"
     raise DataFileError(path, "--out", str(out), "a .mp4/.mkv/.mov/.avi movie, a .gif, a .png "
                         "(pattern) or a folder for PNG frames")
