@@ -52,3 +52,15 @@ def test_wheel_installed_in_fresh_venv_finds_every_profile_and_scene(tmp_path):
     assert cli.returncode == 0, cli.stderr
     for key in expected:
         assert key in cli.stdout.lower()
+
+
+def test_the_readme_names_every_shipped_rig_and_profile():
+    """What ships and what the README lists agree (it once listed three of the four rigs)."""
+    from animajaw.kinematics.rigfile import available_rigs
+    from animajaw.profiles.registry import available_profiles
+
+    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    shipped = available_rigs() + sorted(available_profiles())
+    assert len(available_rigs()) >= 4
+    missing = [name for name in shipped if f"`{name}`" not in readme]
+    assert not missing, f"the README does not name {missing}"

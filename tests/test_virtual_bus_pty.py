@@ -350,6 +350,18 @@ def test_faults_are_counted_printed_and_logged(start_bus, ph, tmp_path):
     assert f"faults injected: {drops} drop, 1 mute; each one in {log}" in err
 
 
+def test_the_fault_log_replaces_an_existing_file_only_when_asked(start_bus, capsys, tmp_path):
+    log = tmp_path / "faults.jsonl"
+    log.write_text("an earlier run's log\n")
+    line = _cli_error(capsys, "--servo", "1:xm430-w350", "--faults", "drop=0.5", "--fault-log", str(log))
+    assert "--fault-log" in line and "a new file (use --overwrite" in line, line
+    assert log.read_text() == "an earlier run's log\n"
+    server = start_bus("--faults", "mute=2", "--fault-log", str(log), "--overwrite")
+    server.proc.send_signal(signal.SIGINT)
+    assert server.proc.wait(timeout=10) == 0
+    assert log.read_text() == '{"t_s": 0.0, "servo": 2, "kind": "mute", "detail": "on"}\n'
+
+
 def test_tcp_port_in_use_fails_with_one_line(capsys):
     import socket
 

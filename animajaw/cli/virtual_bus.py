@@ -42,20 +42,21 @@ def register(sub) -> None:
                    help="inject faults, e.g. drop=0.02,corrupt=0.01,lose=2@5s (see the README)")
     p.add_argument("--fault-log", metavar="FILE",
                    help="with --faults: write each injected fault to FILE as it happens (JSON Lines)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --fault-log file")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     from animajaw.emulator import build_bus, parse_fault_spec
     from animajaw.hw.pty_server import BusServer
-    from animajaw.outputs import check_link, check_output
+    from animajaw.outputs import check_link, check_output, write_error
 
     if args.fault_log and not args.faults:
         raise OptionError("--fault-log", args.fault_log, "--faults as well (the faults to log)")
     if args.link:
         check_link(args.link)
     if args.fault_log:
-        check_output(args.fault_log, key="--fault-log")
+        check_output(args.fault_log, key="--fault-log", inputs=[args.link], overwrite=args.overwrite)
     from animajaw.profiles import get_profile
 
     ids = [sid for sid, _ in args.servo]
@@ -87,7 +88,11 @@ def run(args) -> int:
     except BaseException:
         server.close()
         raise
-    log = open(args.fault_log, "w", encoding="utf-8") if args.fault_log else None
+    try:
+        log = open(args.fault_log, "w", encoding="utf-8") if args.fault_log else None
+    except OSError as exc:  # checked above; this is a race with another program
+        server.close()
+        raise write_error(args.fault_log, "--fault-log", exc) from None
 
     def write(event) -> None:
         log.write(json.dumps(event.to_json()) + "\n")

@@ -202,6 +202,7 @@ SERVO_ID = Range(0, 252, integer=True)
 BITS = Range(1, 255, integer=True)
 SEED = Range(0, 2**63 - 1, integer=True)
 SPEC_KEYS = ("drop", "corrupt", "delay", "mute", "lose", "restore", "error", "seed")
+ONCE_KEYS = ("drop", "corrupt", "delay", "seed")  # settings; the others are events
 
 
 def _fail(spec: str, what: str, text: str, expected: str) -> FaultSpecError:
@@ -241,10 +242,15 @@ def parse_fault_spec(spec: str, *, keep_events: bool = True) -> FaultInjector:
         if p.strip().startswith("seed="):
             seed = _int(p.split("=", 1)[1], spec, "seed", SEED)
     inj = FaultInjector(seed, keep_events=keep_events, spec=spec or "")
+    given: set[str] = set()
     for pair in pairs:
         key, sep, value = pair.strip().partition("=")
         if not sep:
             raise _fail(spec, "part", pair, "key=value")
+        if key in ONCE_KEYS and key in given:  # a second setting would silently win
+            raise _fail(spec, key, value, f"{key} given once (the events lose, restore, error and "
+                        "mute may repeat)")
+        given.add(key)
         if key in ("drop", "corrupt"):
             try:
                 prob = float(value)
