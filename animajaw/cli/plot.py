@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from animajaw.checks import Range
 from animajaw.cli.args import plain, size
+from animajaw.errors import OptionError
 
 #: A plot's sides in pixels.
 PLOT_PX = Range(100, 8000, "px", integer=True)
@@ -25,6 +28,8 @@ def run(args) -> int:
     from animajaw.outputs import check_output
 
     check_output(args.out, inputs=[args.telemetry])
+    if Path(args.out).suffix.lower() != ".png":  # matplotlib would write a PNG under any name
+        raise OptionError("--out", args.out, "a file name ending in .png")
     s = plot_telemetry(args.telemetry, args.out, joints=args.joints, size_px=args.size)
     if s.truncated:
         print(f"note: {args.telemetry}: last line incomplete (run interrupted?); plotted the "

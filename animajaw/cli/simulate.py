@@ -110,6 +110,10 @@ def run(args) -> int:
         raise OptionError("--out", args.out, "a file name ending in .npz")
     if args.vtu_dir:
         check_output(args.vtu_dir, key="--vtu-dir", folder=True, inputs=inputs)
+        if Path(args.vtu_dir).absolute() == Path(args.out).absolute():
+            from animajaw.errors import OptionError
+
+            raise OptionError("--vtu-dir", args.vtu_dir, "a folder other than --out")
     if args.regions and not args.face:
         from animajaw.errors import OptionError
 
