@@ -71,3 +71,18 @@ def test_calibrates_help_example_works_as_written(tmp_path, capsys):
     argv = [a if a != "my-rig.toml" else str(tmp_path / "my-rig.toml") for a in EXAMPLE.split()]
     assert main(["calibrate", *argv]) == 0
     assert load_rig(tmp_path / "my-rig.toml").name == "hinge-xm430"
+
+
+def test_demo_window_without_a_display_says_so_and_runs(tmp_path, monkeypatch, capsys):
+    """--window where no display exists: no viewer process started and "live window open"
+    claimed (it was, and the viewer died unseen); one line saying why, and the run goes on."""
+    from animajaw.cli import main
+
+    for name in ("DISPLAY", "WAYLAND_DISPLAY", "ANIMAJAW_FORCE_DISPLAY"):
+        monkeypatch.delenv(name, raising=False)
+    out = tmp_path / "demo"
+    assert main(["demo", "--window", "--fast", "--no-pictures", "--motion", "surprise",
+                 "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "no display for --window" in err and "live window open" not in err, err
+    assert read_telemetry(out / "telemetry.jsonl").end.reason == "completed"

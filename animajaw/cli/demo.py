@@ -76,8 +76,11 @@ def run(args) -> int:
     setup, trajectory = run_cmd.start(run_args, checked)
     viewer = None
     if args.window is not False:
-        viewer = _viewer(paths["telemetry"], args.source, forced=bool(args.window),
-                         keep=args.keep_window, solver="live" if args.bake is False else "auto")
+        viewer = _viewer(paths["telemetry"], args.source, keep=args.keep_window,
+                         solver="live" if args.bake is False else "auto")
+        if viewer is None and args.window:
+            print("demo: no display for --window (DISPLAY is not set; try xvfb-run -a animajaw demo); "
+                  "the pictures are made after the run", file=sys.stderr)
     print(f"demo: {trajectory.meta.get('motion', args.motion)} on the virtual {args.rig} rig, "
           f"{trajectory.duration_s:.1f} s at {args.rate:g} Hz" + (", live window open" if viewer else ""),
           file=sys.stderr)
@@ -118,9 +121,10 @@ def _skin(bake):
     return models, solver
 
 
-def _viewer(telemetry, source: str, forced: bool, keep: bool, solver: str = "auto"):
+def _viewer(telemetry, source: str, keep: bool, solver: str = "auto"):
+    """The live window's process, or None without a display."""
     from animajaw.render.live import spawn_viewer
 
     # the window closes when the run ends (nobody can close one under xvfb-run) unless kept
-    return spawn_viewer(telemetry, source, force=forced,
+    return spawn_viewer(telemetry, source,
                         extra_args=["--solver", solver] + ([] if keep else ["--close-at-end"]))
