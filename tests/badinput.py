@@ -188,7 +188,8 @@ CASES = [
     case("run-faults-twice", R + " --faults drop=0.1,drop=0.2", 2, "drop = '0.2'", "drop given once"),
     case("run-rig-folder", "run --virtual --rig {w}/folder", 1, "folder", "a rig file, not a folder"),
     case("run-rig-name-typo", "run --virtual --rig hinge-xm43", 1, "hinge-xm43", "did you mean 'hinge-xm430'?"),
-    case("run-rig-incisor", "run --virtual --rig {w}/rigs/incisor0.toml", 1, "incisor_mm", "from the condylar axis"),
+    case("run-rig-incisor", "run --virtual --rig {w}/rigs/incisor0.toml", 1, "incisor_mm",
+         "whose distance from the condylar axis is a number >= 30"),
     case("run-rig-joint-key", "run --virtual --rig {w}/rigs/joint-key.toml", 1, "joints[0].speed", "a known key"),
     case("run-rig-limits-nan", "run --virtual --rig {w}/rigs/limits-nan.toml", 1, "joints[0].limits_deg", "finite"),
     case("run-rig-speed", "run --virtual --rig {w}/rigs/speed1e9.toml", 1, "velocity_limit_deg_s", "<= 10000"),
@@ -246,6 +247,8 @@ CASES = [
          "<= 3600 s"),
     case("trajectory-param-nan", "trajectory chew --param rate=nan --out {w}/x.csv", 2, "rate nan"),
     case("trajectory-param-typo", "trajectory chew --param speed=2 --out {w}/x.csv", 2, "speed", "K one of"),
+    case("trajectory-param-twice", "trajectory chew --param cycles=1 --param cycles=2 --out {w}/x.csv", 2,
+         "'cycles=2'", "cycles given once"),
     case("trajectory-motion-typo", "trajectory chwe --out {w}/x.csv", 1, "chwe", "did you mean 'chew'?"),
     case("keyframes-t-1e7", "trajectory {w}/motions/t1e7.toml --out {w}/x.csv", 1, "keys[1].t_s = 10000000.0",
          "<= 3600 s", sub=True),
@@ -280,6 +283,8 @@ CASES = [
     case("wav-param", "trajectory {w}/ok.wav --param max_mm=99 --out {w}/x.csv", 2, "max_mm", "<= 25 mm"),
     case("wav-param-typo", "trajectory {w}/ok.wav --param max_m=9 --out {w}/x.csv", 2, "max_m",
          "did you mean 'max_mm'?"),
+    case("wav-param-twice", "trajectory {w}/ok.wav --param max_mm=5 --param max_mm=6 --out {w}/x.csv", 2,
+         "'max_mm=6'", "max_mm given once"),
     case("rhubarb-negative-start", "trajectory {w}/negative.json --out {w}/x.csv", 1, "mouthCues[0].start = -1.0",
          ">= 0"),
     case("rhubarb-cue-typo", "trajectory {w}/cue-typo.json --out {w}/x.csv", 1, "mouthCues[0].valeu",
@@ -483,6 +488,9 @@ CASES = [
     case("bake-face-missing", "bake --face {w}/nope.obj --out {w}/b.npz", 1, "nope.obj"),
     case("bake-regions-alone", "bake --regions {w}/r.json --out {w}/b.npz", 2, "--regions", "--face as well"),
     # ---- the rest ----
-    case("motions-extra", "motions extra", 2, "unrecognized arguments: extra"),
+    case("motions-extra", "motions extra", 2, "animajaw motions: error: unrecognized arguments: extra",
+         "(see animajaw motions --help)"),
+    case("bench-skin-extra", "bench skin --quick", 2, "animajaw bench skin: error: unrecognized arguments: "
+         "--quick", "(see animajaw bench skin --help)"),
     case("unknown-command", "dance", 2, "invalid choice: 'dance'"),
 ]

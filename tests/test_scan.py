@@ -277,3 +277,19 @@ def test_run_on_a_pty_defaults_to_the_ptys_latency(tmp_path):
         os.close(master)
         os.close(slave)
     assert list(tmp_path.iterdir()) == []  # checking writes nothing
+
+
+@pytest.mark.parametrize("command", ["run", "calibrate", "scan"])
+def test_latency_help_states_the_choice_the_command_makes(command):
+    """--latency-ms's help gives the figures adapter_latency_ms uses (scan's said 4 ms for a
+    pty after the pty's figure became 2 ms)."""
+    from animajaw.cli import build_parser
+    from animajaw.hw.ports import PTY_LATENCY_MS
+    from animajaw.hw.sdk import DEFAULT_LATENCY_MS
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command").choices[command]
+    (action,) = [a for a in sub._actions if "--latency-ms" in a.option_strings]
+    assert f"{PTY_LATENCY_MS:g} ms for a pseudo-terminal" in action.help
+    assert f"else {DEFAULT_LATENCY_MS:g})" in action.help
+    assert not re.search(r"\b(\d+) ms for a pty", action.help), action.help

@@ -7,6 +7,7 @@ parsed ``args`` and returning an exit code. Add new modules to ``COMMAND_MODULES
 
 from __future__ import annotations
 
+import argparse
 import importlib
 import logging
 import sys
@@ -50,13 +51,25 @@ def build_parser() -> Parser:
     return parser
 
 
+def _innermost(parser: argparse.ArgumentParser, args) -> argparse.ArgumentParser:
+    """The parser of the deepest (sub)command ``args`` were parsed for."""
+    while True:
+        subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+        name = getattr(args, subs[0].dest, None) if subs else None
+        if name is None:
+            return parser
+        parser = subs[0].choices[name]
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run one command; every failure ends as one line on stderr and a non-zero exit status:
     usage errors 2, errors animajaw raises on purpose their ``exit_code`` (1 unless said), an
     interruption 130, and anything unexpected one line naming it (with -v, its traceback)."""
     parser = build_parser()
     try:
-        args = parser.parse_args(argv)
+        args, extra = parser.parse_known_args(argv)
+        if extra:  # refused by the (sub)command they were given to, as its own usage error
+            _innermost(parser, args).error(f"unrecognized arguments: {' '.join(extra)}")
     except SystemExit as exc:  # a usage error (one line printed) or --help / --version
         return exc.code if isinstance(exc.code, int) else 2
     logging.basicConfig(

@@ -9,6 +9,7 @@ import sys
 from animajaw.checks import LATENCY_MS, did_you_mean
 from animajaw.cli.args import baud, number
 from animajaw.errors import AnimajawError, OptionError
+from animajaw.hw.ports import latency_default_words
 from animajaw.hw.sdk import DEFAULT_BAUD_BPS
 
 #: The help's example, for the shipped hinge-xm430 rig (tests run it as written).
@@ -37,8 +38,8 @@ def register(sub) -> None:
                    '{"JOINT": [zero, lower, upper]}; without --port/--virtual no servo is touched')
     p.add_argument("--out", metavar="FILE", help="write the calibrated rig here instead of in place")
     p.add_argument("--latency-ms", type=number(LATENCY_MS), default=None,
-                   help="reply latency of the port's adapter, for reply timeouts (default: chosen from the "
-                   "port: a USB serial adapter's latency timer, 2 ms for a pseudo-terminal, else 16)")
+                   help="reply latency of the port's adapter, for reply timeouts "
+                   f"(default: {latency_default_words()})")
     p.set_defaults(func=run)
 
 

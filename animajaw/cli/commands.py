@@ -4,7 +4,7 @@ The trajectory is resampled to the control rate and every pose goes through the 
 envelope (the one every command source uses), starting from rest with a blend-in. The CSV has
 a column per servo (``id<N>_ticks``) and the interventions of each tick; a summary of the
 interventions is printed and written beside it (``FILE.interventions.txt``).
-RIG is a name in sim/rigs (``animajaw commands --help`` lists them) or a path to a rig file.
+RIG is a name in sim/rigs (listed below) or a path to a rig file.
 """
 
 from __future__ import annotations

@@ -11,6 +11,7 @@ from animajaw.cli.args import baud, integer, limits, number, plain
 from animajaw.control.loop import DEFAULT_RATE_HZ
 from animajaw.control.session import DEFAULT_WATCHDOG_MS, StopPolicy
 from animajaw.errors import OptionError
+from animajaw.hw.ports import latency_default_words
 from animajaw.hw.sdk import DEFAULT_BAUD_BPS
 
 log = logging.getLogger(__name__)
@@ -40,8 +41,8 @@ def add_run_arguments(p) -> None:
                    help="bus watchdog: servos stop if the controller goes silent this long "
                    f"(0 = off; default {DEFAULT_WATCHDOG_MS}, {limits(WATCHDOG_MS)})")
     p.add_argument("--latency-ms", type=number(LATENCY_MS), default=None,
-                   help="reply latency of the port's adapter, for reply timeouts (default: chosen from the "
-                   "port: a USB serial adapter's latency timer, 2 ms for a pseudo-terminal, else 16)")
+                   help="reply latency of the port's adapter, for reply timeouts "
+                   f"(default: {latency_default_words()})")
     p.add_argument("--virtual-time", action="store_true",
                    help="with --virtual: run in virtual time, as fast as the machine allows")
     p.add_argument("--window", action="store_true",

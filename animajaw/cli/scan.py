@@ -8,6 +8,7 @@ import sys
 from animajaw.checks import LATENCY_MS
 from animajaw.cli.args import baud, number
 from animajaw.errors import OptionError
+from animajaw.hw.ports import latency_default_words
 
 
 def _ids(text: str):
@@ -45,8 +46,8 @@ def register(sub) -> None:
                    help="Protocol 1.0: ping every ID at every baud rate asked, not only at 1000000 "
                    "(about 2.5 s per baud rate on a pty, 9 s with a 16 ms adapter)")
     p.add_argument("--latency-ms", type=number(LATENCY_MS), default=None,
-                   help="reply latency of the adapter for ping timeouts (default: the USB latency "
-                   "timer if readable, 4 ms for a pty, else 16)")
+                   help="reply latency of the adapter for ping timeouts "
+                   f"(default: {latency_default_words()})")
     p.add_argument("--sysfs-root", default="/sys", help=argparse.SUPPRESS)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)

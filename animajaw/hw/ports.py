@@ -49,6 +49,14 @@ def usb_serial_latency(port_name: str, sysfs_root=SYSFS_ROOT) -> LatencyTimer | 
     return LatencyTimer(device, str(path), value)
 
 
+def latency_default_words() -> str:
+    """How :func:`adapter_latency_ms` chooses, in words for a --latency-ms help text."""
+    from animajaw.hw.sdk import DEFAULT_LATENCY_MS
+
+    return (f"chosen from the port: a USB serial adapter's latency timer, {PTY_LATENCY_MS:g} ms "
+            f"for a pseudo-terminal, else {DEFAULT_LATENCY_MS:g}")
+
+
 def adapter_latency_ms(port: str, timer: LatencyTimer | None = None,
                        sysfs_root=SYSFS_ROOT) -> tuple[float, str]:
     """(reply latency in ms, where it comes from) for ``port``: its USB serial latency timer

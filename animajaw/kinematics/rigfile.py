@@ -176,7 +176,7 @@ def _geometry(r: _Reader) -> JawGeometry:
         r.fail("condyle_left_mm", r.table.get("condyle_left_mm"), str(exc))
     if INCISOR_LEVER_MM.problem(geometry.incisor_lever_m / MM):
         r.fail("incisor_mm", r.table.get("incisor_mm", [v / MM for v in d.incisor_m]),
-               f"a point {INCISOR_LEVER_MM.expected()} from the condylar axis (it is "
+               f"a point whose distance from the condylar axis is {INCISOR_LEVER_MM.expected()} (it is "
                f"{geometry.incisor_lever_m / MM:.3g} mm)")
     return geometry
 

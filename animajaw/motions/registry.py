@@ -72,6 +72,8 @@ class Motion:
                 raise ParameterError(f"motion {self.name}: --param {pair!r}: expected K=V with K one "
                                      f"of {', '.join(by_name)}"
                                      + ("" if key in by_name else did_you_mean(key, by_name)))
+            if key in out:  # a second value would silently win
+                raise ParameterError(f"motion {self.name}: --param {pair!r}: expected {key} given once")
             out[key] = by_name[key].parse(value)
         return out
 

@@ -93,6 +93,8 @@ def _speech_params(pairs, ranges: dict, what: str) -> dict:
         if not sep or key not in ranges:
             raise ParameterError(f"{what}: --param {pair!r}: expected K=V with K one of "
                                  f"{', '.join(ranges)}" + ("" if key in ranges else did_you_mean(key, ranges)))
+        if key in out:  # a second value would silently win
+            raise ParameterError(f"{what}: --param {pair!r}: expected {key} given once")
         try:
             number = float(value)
         except ValueError:
