@@ -137,6 +137,8 @@ def build_workspace(w: Path, telemetry_text: str) -> None:
         ("top-typo", "[envelope]", "[envelop]"),
         ("syntax", "[envelope]", "[envelope"),
         ("linkage-key", 'type = "horn_push_rod"', 'type = "horn_push_rod"\ncrank_mm = 3.0'),
+        ("lead-huge", "lead_ms = 10.2", "lead_ms = 1e6"),
+        ("response-key", "lead_ms = 10.2", "lag_ms = 10.2"),
     ]:
         assert old in RIG_TEXT, old
         (rigs / f"{name}.toml").write_text(RIG_TEXT.replace(old, new, 1))
@@ -169,6 +171,7 @@ R = "run --virtual --rig hinge-xm430 --motion {w}/motions/ok.toml"
 S = "simulate {w}/traj.csv --nodes 300 --out {w}/x.npz"
 RT = "render {w}/t.jsonl --nodes 300"
 CAL = "calibrate --rig hinge-xm430"
+TUNE = "tune {w}/t.jsonl"
 VB = "virtual-bus --servo 1:xm430-w350"
 
 CASES = [
@@ -431,6 +434,35 @@ CASES = [
          "--baud = '0'"),
     case("calibrate-readings-range", CAL + " --readings jaw_hinge=1536,2286,99999 --out {w}/c.toml", 1,
          "99999", "position range"),
+    case("calibrate-response-nowhere", CAL + " --response --out {w}/c.toml", 2, "--response",
+         "--port PORT (the rig) or --virtual as well", sub=True),
+    case("calibrate-response-readings", CAL + " --response --virtual --readings jaw_hinge=1536,2286,1502", 2,
+         "--readings", "no readings with --response"),
+    case("calibrate-response-rate", CAL + " --response --virtual --rate 0 --out {w}/c.toml", 2, "--rate = '0'"),
+    case("calibrate-response-shipped", CAL + " --response --virtual", 1, "hinge-xm430.toml",
+         "a shipped example rig: give --out FILE"),
+    case("calibrate-response-telemetry-exists", CAL + " --response --virtual --out {w}/c.toml --telemetry "
+         "{w}/existing.jsonl", 1, "existing.jsonl", "use --overwrite"),
+    case("calibrate-response-joint", CAL + " --response --virtual --out {w}/c.toml --joint jaw", 2,
+         "--joint = 'jaw'", "did you mean 'jaw_hinge'?"),
+    # ---- tune ----
+    case("tune-telemetry-missing", "tune {w}/nope.jsonl --rig {w}/rigs/good.toml", 1, "nope.jsonl", sub=True),
+    case("tune-binary", "tune {w}/binary.jsonl --rig {w}/rigs/good.toml", 1, "binary.jsonl", "UTF-8 text"),
+    case("tune-version", "tune {w}/version99.jsonl --rig {w}/rigs/good.toml", 1, "line 1.version = 99"),
+    case("tune-rig-mismatch", TUNE + " --rig full-6dof --out {w}/x.toml", 1, "t.jsonl",
+         "rig full-6dof has [1, 2, 3, 4, 5, 6]"),
+    case("tune-shipped", TUNE + " --rig hinge-xm430", 1, "a shipped example rig: give --out FILE"),
+    case("tune-joint", TUNE + " --rig {w}/rigs/good.toml --joint jaw", 2, "--joint = 'jaw'",
+         "did you mean 'jaw_hinge'?"),
+    case("tune-out-is-telemetry", TUNE + " --rig {w}/rigs/good.toml --out {w}/t.jsonl", 1,
+         "a file other than the input"),
+    case("tune-out-unwritable", TUNE + " --rig {w}/rigs/good.toml --out /proc/x.toml", 1, "a writable place"),
+    case("tune-rig-lead", TUNE + " --rig {w}/rigs/lead-huge.toml", 1, "joints[0].response.lead_ms = 1000000.0",
+         "<= 500 ms"),
+    case("tune-rig-response-key", TUNE + " --rig {w}/rigs/response-key.toml", 1, "joints[0].response.lag_ms",
+         "did you mean 'lead_ms'?"),
+    case("tune-rig-folder", TUNE + " --rig {w}/folder", 1, "a rig file, not a folder"),
+    case("run-rig-lead", "run --virtual --rig {w}/rigs/lead-huge.toml", 1, "joints[0].response.lead_ms"),
     # ---- virtual-bus ----
     case("bus-link-file", VB + " --link {w}/precious.txt", 1, "precious.txt", "it would be replaced", sub=True),
     case("bus-tcp-negative", VB + " --tcp -1", 2, "--tcp = '-1'"),

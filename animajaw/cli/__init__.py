@@ -29,6 +29,7 @@ COMMAND_MODULES = [
     "simulate",
     "scan",
     "calibrate",
+    "tune",
     "plot",
     "render",
     "view",

@@ -1,14 +1,17 @@
 """``animajaw calibrate``: torque off, move each joint by hand to its zero and limits, and write
-the zero offsets, directions and limits back to the rig file (a backup of the old one kept)."""
+the zero offsets, directions and limits back to the rig file (a backup of the old one kept).
+``--response``: drive each axis of the rig through a short step and chirp instead, and write
+each joint's response lead (as ``animajaw tune`` does from a run)."""
 
 from __future__ import annotations
 
 import select
 import sys
 
-from animajaw.checks import LATENCY_MS, did_you_mean
-from animajaw.cli.args import baud, number
+from animajaw.checks import LATENCY_MS, RATE_HZ, did_you_mean
+from animajaw.cli.args import baud, limits, number
 from animajaw.errors import AnimajawError, OptionError
+from animajaw.control.loop import DEFAULT_RATE_HZ
 from animajaw.hw.ports import latency_default_words
 from animajaw.hw.sdk import DEFAULT_BAUD_BPS
 
@@ -40,6 +43,18 @@ def register(sub) -> None:
     p.add_argument("--latency-ms", type=number(LATENCY_MS), default=None,
                    help="reply latency of the port's adapter, for reply timeouts "
                    f"(default: {latency_default_words()})")
+    p.add_argument("--response", action="store_true",
+                   help="measure each joint's response instead: a short step and chirp on each axis "
+                   "(torque on, through the safety envelope; with --virtual in virtual time), then "
+                   "its lead written to the rig file as animajaw tune does")
+    p.add_argument("--rate", type=number(RATE_HZ), default=DEFAULT_RATE_HZ, metavar="HZ",
+                   help=f"with --response: control rate (default {DEFAULT_RATE_HZ:g}, {limits(RATE_HZ)})")
+    p.add_argument("--configure", action="store_true",
+                   help="with --response: write the EEPROM settings the rig needs (torque off) instead of "
+                   "refusing")
+    p.add_argument("--telemetry", metavar="FILE",
+                   help="with --response: the excitation run's telemetry (default "
+                   "animajaw-response-<time>.jsonl)")
     p.set_defaults(func=run)
 
 
@@ -64,7 +79,54 @@ class TerminalPrompter:
                 return
 
 
+def run_response(args) -> int:
+    """--response: the excitation run, then the fit written into the rig file."""
+    from pathlib import Path
+
+    from animajaw.cli import run as run_cmd
+    from animajaw.cli.tune import apply, check_joints
+    from animajaw.control.calibrate import rig_target
+    from animajaw.control.response import read_for_tune, response_motion
+    from animajaw.control.runner import default_telemetry_path, prepare
+    from animajaw.control.session import RunOptions
+    from animajaw.kinematics.rigfile import load_rig
+    from animajaw.outputs import check_output
+
+    if args.readings:
+        raise OptionError("--readings", args.readings, "no readings with --response (it moves the joints itself)")
+    if not (args.port or args.virtual):
+        raise OptionError("--response", True, "--port PORT (the rig) or --virtual as well")
+    rig = load_rig(args.rig)
+    check_joints(rig, args.joint)
+    _, target = rig_target(rig, args.out, "tuned")
+    telemetry = check_output(args.telemetry or default_telemetry_path("animajaw-response"), key="--telemetry",
+                             overwrite=False, inputs=[Path(rig.path)])
+    if args.out:
+        check_output(target, inputs=[Path(rig.path), telemetry])
+    else:
+        check_output(target, key="--rig", inputs=[telemetry])
+    if args.port:
+        from animajaw.hw.ports import check_port
+
+        check_port(args.port)
+        args.latency_ms = run_cmd.port_latency(args.port, args.latency_ms, "animajaw calibrate")
+    motion = response_motion(rig)
+    setup = prepare(rig, port=args.port, baud_bps=args.baud, virtual=args.virtual, virtual_time=args.virtual,
+                    telemetry_path=telemetry, sync_telemetry=not args.virtual, latency_ms=args.latency_ms,
+                    options=RunOptions(rate_hz=args.rate, configure=args.configure))
+    print(f"response of rig {rig.name}: a step and a chirp on each axis it moves, "
+          f"{motion.duration_s:.1f} s at {args.rate:g} Hz" + (" (virtual time)" if args.virtual else ""))
+    result = run_cmd.execute(setup, motion)
+    if result.exit_code != 0:
+        return run_cmd.report(setup, result)
+    where = f"virtual {rig.name}" if args.virtual else args.port
+    return apply(rig, read_for_tune(telemetry), args.joint, args.out,
+                 f"animajaw calibrate --response on {where}, telemetry {telemetry.name}")
+
+
 def run(args) -> int:
+    if args.response:
+        return run_response(args)
     from animajaw.clock import VirtualClock
     from animajaw.control import calibrate as cal
     from animajaw.control.runner import virtual_rig_bus

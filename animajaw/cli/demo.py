@@ -63,7 +63,7 @@ def run(args) -> int:
         rig=args.rig, motion=args.motion, param=[], port=None, virtual=True, baud=DEFAULT_BAUD_BPS,
         rate=args.rate, telemetry=str(paths["telemetry"]), overwrite=False, faults=args.faults,
         stop=StopPolicy.HOLD, configure=True, watchdog_ms=DEFAULT_WATCHDOG_MS, latency_ms=None,
-        virtual_time=args.fast)
+        virtual_time=args.fast, feed_forward=True)
     checked = run_cmd.check(run_args, telemetry=False)  # nothing is moved or written before this
     if args.bake:  # before the run: a bake made now must not share the CPU with it
         from animajaw.render.demo import demo_models

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import logging
 import signal
 import sys
@@ -43,6 +44,10 @@ def add_run_arguments(p) -> None:
     p.add_argument("--latency-ms", type=number(LATENCY_MS), default=None,
                    help="reply latency of the port's adapter, for reply timeouts "
                    f"(default: {latency_default_words()})")
+    p.add_argument("--feed-forward", action=argparse.BooleanOptionalAction, default=True,
+                   help="command each joint ahead by its response lead from the rig file (default: "
+                   "on; fitted by animajaw tune or by calibrate's response test), so the read-back "
+                   "jaw is on the wanted pose at the tick it is wanted")
     p.add_argument("--virtual-time", action="store_true",
                    help="with --virtual: run in virtual time, as fast as the machine allows")
     p.add_argument("--window", action="store_true",
@@ -140,7 +145,7 @@ def start(args, checked=None):
 
     rig, trajectory, faults = checked or check(args)
     options = RunOptions(rate_hz=args.rate, stop_policy=args.stop, configure=args.configure,
-                         watchdog_ms=args.watchdog_ms)
+                         watchdog_ms=args.watchdog_ms, feed_forward=args.feed_forward)
     setup = prepare(rig, port=args.port, baud_bps=args.baud, virtual=args.virtual,
                     virtual_time=args.virtual_time, faults=faults, telemetry_path=args.telemetry,
                     overwrite=args.overwrite, sync_telemetry=not args.virtual_time,
@@ -176,6 +181,7 @@ def report(setup, result) -> int:
     """The run's summary: every count (overruns, skipped ticks, stale reads, retries, injected
     faults; :meth:`TickCounts.words`, the same numbers as the end record and the plot)."""
     from animajaw.control.records import TickCounts
+    from animajaw.control.tracking import Tracking, words
 
     stats = result.stats
     if not result.telemetry_kept:
@@ -188,10 +194,14 @@ def report(setup, result) -> int:
         dropped = (f" ({stats['unrealised']} commands on channels the rig cannot move dropped: "
                    f"{', '.join(stats.get('unrealised_channels', []))})")
     summary = f"{counts}, {stats.get('interventions', 0)} envelope interventions{dropped}"
+    tracking = words([Tracking.from_json(t) for t in stats.get("tracking", ())])
     if result.exit_code == 0:
         print(f"{result.message}: {summary}; {where}")
     else:
         print(f"run ended early: {summary}; {where}")
+    if tracking:
+        print(tracking)
+    if result.exit_code != 0:
         print(f"animajaw run: {result.message}; {where}", file=sys.stderr)
     return result.exit_code
 

@@ -298,10 +298,8 @@ def _backup_path(path: Path, now: _dt.datetime) -> Path:
 def updated_text(text: str, calibrations: Mapping[str, JointCalibration], path) -> str:
     """The rig file's text with the calibrated numbers in place (comments and layout kept)."""
     doc = tomlkit.parse(text)
-    tables = {str(t.get("name")): t for t in doc.get("joints", [])}
+    tables = joint_tables(doc, calibrations, path)
     for name, cal in calibrations.items():
-        if name not in tables:
-            raise DataFileError(path, "joints", name, "a [[joints]] table with that name")
         table = tables[name]
         table["limits_deg"] = [float(v) for v in cal.limits_deg]
         servo = table["servo"]
@@ -312,28 +310,52 @@ def updated_text(text: str, calibrations: Mapping[str, JointCalibration], path) 
     return tomlkit.dumps(doc)
 
 
+def joint_tables(doc, names, path) -> dict:
+    """The ``[[joints]]`` tables of a parsed rig file (tomlkit) by name, for each of ``names``
+    (DataFileError for one the file lacks)."""
+    tables = {str(t.get("name")): t for t in doc.get("joints", [])}
+    for name in names:
+        if name not in tables:
+            raise DataFileError(path, "joints", name, "a [[joints]] table with that name")
+    return tables
+
+
 def write_calibration(rig, calibrations: Mapping[str, JointCalibration], *, out=None,
                       now: _dt.datetime | None = None) -> CalibrationOutcome:
     """Write ``calibrations`` into the rig's file (or into ``out``, a copy with the new values).
+    See :func:`write_rig`."""
+    return write_rig(rig, lambda text, path: updated_text(text, calibrations, path), out=out, now=now)
+
+
+def rig_target(rig, out=None, what: str = "calibrated") -> tuple[Path, Path]:
+    """(the rig's file, the file to write): ``out``, else the rig's own file unless it is a
+    shipped example (CalibrationError: give --out)."""
+    source = rig_path(rig.path or rig.name)
+    target = Path(out) if out else source
+    if target.resolve() == source.resolve() and _is_shipped(source):
+        raise CalibrationError(f"{source} is a shipped example rig: give --out FILE to write a "
+                               f"{what} copy")
+    return source, target
+
+
+def write_rig(rig, update: Callable[[str, Path], str], *, out=None, now: _dt.datetime | None = None,
+              what: str = "calibrated") -> CalibrationOutcome:
+    """Write the rig's file with ``update(text, path)`` applied (or a copy of it into ``out``).
 
     The new text is checked by loading it with ``load_rig`` before anything is replaced; the
     old file is copied to ``<file>.<time>.bak`` first and the new one moved into place
     atomically. A shipped example rig is only written to ``out``. Raises CalibrationError.
     """
-    source = rig_path(rig.path or rig.name)
-    target = Path(out) if out else source
-    if target.resolve() == source.resolve() and _is_shipped(source):
-        raise CalibrationError(f"{source} is a shipped example rig: give --out FILE to write a "
-                               "calibrated copy")
+    source, target = rig_target(rig, out, what)
     text = source.read_text(encoding="utf-8")
-    new_text = updated_text(text, calibrations, source)
+    new_text = update(text, source)
     tmp = target.with_name(f".{target.stem}.calibrating-{os.getpid()}.toml")
     tmp.write_text(new_text, encoding="utf-8")
     try:
         try:
             load_rig(tmp)
         except DataFileError as exc:
-            raise CalibrationError(f"{target}: the calibrated values make an invalid rig, file left "
+            raise CalibrationError(f"{target}: the {what} values make an invalid rig, file left "
                                    f"unchanged: {exc.key} = {exc.value!r}: expected {exc.expected}") from None
         backup = None
         if target.exists():
@@ -343,5 +365,5 @@ def write_calibration(rig, calibrations: Mapping[str, JointCalibration], *, out=
     finally:
         if tmp.exists():
             tmp.unlink()
-    log.info("calibrated %s written to %s (backup %s)", rig.name, target, backup)
+    log.info("%s %s written to %s (backup %s)", what, rig.name, target, backup)
     return CalibrationOutcome(target, backup, load_rig(target))

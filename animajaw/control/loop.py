@@ -14,6 +14,15 @@ sleeping, when there is time to spare; else for the tick it expects next, undone
 envelope's state if another tick comes); then the bus collects the reply. The commands and
 records are the same as computed in order.
 
+Feed-forward: a servo's read-back trails its goal (the goal is held for a tick, and the servo
+takes a while to follow: its response, ``Joint.lead_s`` in the rig file, fitted by ``animajaw
+tune``). Where the rig gives it, each channel of the command is the trajectory sampled ahead by
+its joint's lead plus half a period (:func:`feed_forward_leads`), so that the read-back arrives
+on the wanted pose at the tick it is wanted; the ahead pose passes through the same safety
+envelope as any command. The record keeps the wanted pose (the trajectory at the tick's own
+time), the ahead pose asked of the envelope, the command the envelope let through and the
+read-back apart.
+
 Late ticks are never absorbed by slowing the motion: a tick that ends after the next deadline
 is an overrun, and deadlines already missed are skipped (the trajectory keeps real time) and
 counted. A servo whose reply is missing or corrupt is retried within the tick's budget and
@@ -29,7 +38,9 @@ from dataclasses import dataclass, field
 
 from animajaw.control.records import (FaultKind, TickCounts, TickFault, TickRecord, is_overrun,
                                      pose_or_none)
+from animajaw.control.tracking import TrackingStats
 from animajaw.errors import AnimajawError
+from animajaw.kinematics.pose import JawPose
 from animajaw.kinematics.safety import SafetyEnvelope
 
 log = logging.getLogger(__name__)
@@ -42,6 +53,14 @@ LOST_AFTER_TICKS = 5
 #: off; otherwise (the loop running flat out) while the next tick's reply is on the wire.
 FLUSH_AHEAD_S = 0.5e-3
 SPIN_S = 0.15e-3
+
+
+def feed_forward_leads(rig, period_s: float) -> dict[str, float]:
+    """How far ahead each joint is commanded, s, by joint name: its response lead (``lead_s``,
+    from the rig file) plus half the control period (a goal is held for a whole tick, so on
+    average it stands for the pose half a tick after it was sent). Joints whose rig file gives
+    no response are not in it (commanded at the tick's own time)."""
+    return {j.name: j.lead_s + period_s / 2 for j in rig.joints if j.lead_s is not None}
 
 
 class LoopStop(AnimajawError):
@@ -58,6 +77,7 @@ class LoopConfig:
     lost_after_ticks: int = LOST_AFTER_TICKS
     read_budget: float = 0.8  # fraction of the period the read-back (with retries) may use
     watchdog_s: float = 0.0  # the servos' bus watchdog (0: not armed)
+    feed_forward: bool = True  # command ahead by each joint's lead, where the rig gives one
 
     @property
     def period_s(self) -> float:
@@ -78,6 +98,7 @@ class LoopStats:
     unrealised_channels: list = field(default_factory=list)
     max_late_s: float = 0.0
     stale_by_servo: dict = field(default_factory=dict)
+    tracking: TrackingStats | None = None  # read-back against wanted, fed like ``counts``
 
     ticks = property(lambda self: self.counts.ticks)
     overruns = property(lambda self: self.counts.overruns)
@@ -86,7 +107,9 @@ class LoopStats:
     retries = property(lambda self: self.counts.retries)
 
     def as_dict(self) -> dict:
-        out = {k: v for k, v in vars(self).items() if k != "counts"}
+        out = {k: v for k, v in vars(self).items() if k not in ("counts", "tracking")}
+        if self.tracking is not None:
+            out["tracking"] = [t.to_json() for t in self.tracking.result()]
         return {**self.counts.as_dict(), **out}
 
 
@@ -106,7 +129,7 @@ class ControlLoop:
         # a virtual bus's injected faults, logged into the tick in which they happened
         self.fault_events = fault_events
         self._faults_logged = 0
-        self.stats = LoopStats()
+        self.stats = LoopStats(tracking=TrackingStats.of_rig(rig))
         self._joint_by_servo = {j.servo.servo_id: j for j in rig.joints}
         self._last_ticks: dict[int, int] = {}
         self._stale_run: dict[int, int] = dict.fromkeys(self._joint_by_servo, 0)
@@ -114,15 +137,25 @@ class ControlLoop:
         # the last tick's record, until its read-back pose is computed and it is written; with
         # the ticks each servo last read (the pose's forward kinematics uses them)
         self._pending: tuple[TickRecord, dict[int, int]] | None = None
-        self._ahead: tuple | None = None  # (k, wanted, command, envelope state before it)
+        self._ahead: tuple | None = None  # (k, wanted, ahead, command, envelope state before it)
         self._rest_s = 1e-3  # running mean of a tick's time from read request to end
+        # feed-forward: (lead s, channel indices) per distinct lead
+        groups: dict[float, list[int]] = {}
+        if self.config.feed_forward:
+            leads = feed_forward_leads(rig, self.config.period_s)
+            for j in rig.joints:
+                if j.name in leads:
+                    groups.setdefault(leads[j.name], []).append(j.channel_index)
+        self._lead_groups = tuple(groups.items())
 
     def run(self, start_pose, start_ticks: dict[int, int]) -> LoopStats:
         """Run to the end of the trajectory (or a stop request); raises LoopStop on a fault."""
         cfg = self.config
         period = cfg.period_s
         self._last_ticks = dict(start_ticks)
-        self.envelope = SafetyEnvelope(self.rig, period, initial_pose=start_pose)
+        if self.envelope is None:
+            self.ready(start_pose)
+        self._cmd_k = -1  # the tick of the envelope's last step (a tick before the first)
         traj_t0 = float(self.trajectory.t_s[0])
         # ticks are stamped in motion time: 0 where the motion itself starts, negative while
         # the blend-in from the jaw's start pose runs (the motion's parts keep their own times)
@@ -155,6 +188,12 @@ class ControlLoop:
         finally:
             self._flush()  # the last tick (or the one that raised LoopStop) is logged in any case
 
+    def ready(self, start_pose) -> None:
+        """Build the safety envelope for a start at ``start_pose`` (tens of milliseconds: the
+        session does it before it arms the servos' watchdog, which a pause that long between
+        arming and the first tick would trip)."""
+        self.envelope = SafetyEnvelope(self.rig, self.config.period_s, initial_pose=start_pose)
+
     def _sleep_until(self, deadline: float) -> None:
         """Sleep to the deadline. On a real clock the last SPIN_S are spun: a sleep wakes late
         by about that much on Linux, a sizeable share of a tick at the wire limit."""
@@ -182,7 +221,7 @@ class ControlLoop:
         loop sleeps."""
         period = self.config.period_s
         start = self.clock.now_s()
-        wanted, cmd = self._command(k, t_traj)
+        wanted, ahead, cmd = self._command(k, t_traj)
         for i in cmd.interventions:
             if i.limit == "unrealised":
                 self.stats.unrealised += 1
@@ -222,7 +261,7 @@ class ControlLoop:
         record = TickRecord(
             k=k, t_s=round(t_traj - self._motion_offset_s, 9), cmd_ticks=cmd.goal_ticks,
             deadline_s=deadline, start_s=start, end_s=self.clock.now_s(), want_pose=wanted,
-            cmd_pose=cmd.pose, rb_ticks=rb_ticks,
+            ahead_pose=ahead if self._lead_groups else None, cmd_pose=cmd.pose, rb_ticks=rb_ticks,
             current_raw={sid: st.current_raw for sid, st in states.items()}, stale=stale, faults=faults,
             interventions=[str(i) for i in cmd.interventions], read=request.method,
             injected=injected, retries=sum(st.attempts - 1 for st in states.values()))
@@ -232,31 +271,56 @@ class ControlLoop:
         self._check_faults(states)
 
     # -- commands computed ahead -------------------------------------------------------------
-    def _command(self, k: int, t_traj: float):
-        """(wanted pose, safe command) of tick ``k``: the one computed ahead if it was for this
-        tick, else (after undoing a guess for another tick) computed now."""
-        ahead, self._ahead = self._ahead, None
-        if ahead is not None:
-            ahead_k, wanted, cmd, before = ahead
-            if ahead_k == k:
-                return wanted, cmd
-            self.envelope.restore(before)  # computed for a tick that did not come: undone
+    def _wanted(self, t_traj: float) -> tuple[JawPose, JawPose]:
+        """(the wanted pose at ``t_traj``, the pose to ask of the envelope): each channel with
+        a lead sampled that far ahead (:func:`feed_forward_leads`)."""
         wanted = self.trajectory.pose_at(t_traj)
-        return wanted, self.envelope.step(wanted)
+        if not self._lead_groups:
+            return wanted, wanted
+        values = list(wanted.values)
+        for lead, channels in self._lead_groups:
+            later = self.trajectory.pose_at(t_traj + lead).values
+            for c in channels:
+                values[c] = later[c]
+        return wanted, JawPose.from_values(values)
+
+    def _command(self, k: int, t_traj: float):
+        """(wanted pose, ahead pose, safe command) of tick ``k``: the one computed ahead if it
+        was for this tick, else (after undoing a guess for another tick) computed now."""
+        prepared, self._ahead = self._ahead, None
+        if prepared is not None:
+            ahead_k, wanted, ahead, cmd, before = prepared
+            if ahead_k == k:
+                return wanted, ahead, cmd
+            self._restore(before)  # computed for a tick that did not come: undone
+        wanted, ahead = self._wanted(t_traj)
+        return wanted, ahead, self._step(k, ahead)
+
+    def _step(self, k: int, pose: JawPose):
+        """The envelope's step to tick ``k``: over the time since its last step (more than a
+        period after skipped ticks: the servos had that long to move, and the limiter's
+        velocity is measured over it)."""
+        cmd = self.envelope.step(pose, dt_s=(k - self._cmd_k) * self.config.period_s)
+        self._cmd_k = k
+        return cmd
+
+    def _restore(self, before) -> None:
+        state, self._cmd_k = before
+        self.envelope.restore(state)
 
     def _prepare(self, k: int) -> None:
         """Compute tick ``k``'s command ahead (undone by :meth:`_command` if another tick
         comes). A failure here is left for the tick itself to raise."""
         if self._ahead is not None or k >= self._n_ticks:
             return
-        before = self.envelope.state()
+        before = (self.envelope.state(), self._cmd_k)
         try:
-            wanted = self.trajectory.pose_at(self._traj_t0 + k * self.config.period_s)
-            cmd = self.envelope.step(wanted)
+            wanted, ahead = self._wanted(self._traj_t0 + k * self.config.period_s)
+            cmd = self._step(k, ahead)
         except Exception:  # noqa: BLE001 - raised again, in order, when tick k computes it
-            self.envelope.restore(before)
+            self._restore(before)
             return
-        self._ahead = (k, wanted, cmd, before)
+        self._ahead = (k, wanted, ahead, cmd, before)
 
     def _overlap(self, k: int) -> None:
         """Tick ``k``'s other work, done while its reply is on the wire: log the last tick, and
@@ -281,6 +345,7 @@ class ControlLoop:
         record.rb_pose = pose_or_none(self.rig.pose_from_ticks(last_ticks))
         self.telemetry.write(record)
         self.stats.counts.add(record, self.config.period_s)
+        self.stats.tracking.add(record)
         if self.on_tick is not None:
             self.on_tick(record)
 

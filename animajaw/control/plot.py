@@ -1,4 +1,6 @@
-"""Plot a telemetry file: per joint, commanded against read-back, and the tracking error.
+"""Plot a telemetry file: per joint, wanted, commanded and read-back, and the tracking error
+(read-back against wanted at the same tick; its RMS and p99 per joint in the title, by the one
+definition of :mod:`animajaw.control.tracking` the run summary uses).
 
 Values are shown in the units of what each joint drives (jaw opening in degrees for the hinge,
 millimetres for the carriage and throat) through the rig's kinematics when the rig named in
@@ -19,6 +21,7 @@ import numpy as np
 
 from animajaw.control.records import FaultKind, TickCounts, is_overrun
 from animajaw.control.telemetry import Telemetry, read_telemetry
+from animajaw.control.tracking import TRANSLATION, Tracking, tracking_of
 from animajaw.errors import AnimajawError, DataFileError
 from animajaw.kinematics.pose import Channel
 
@@ -31,17 +34,20 @@ DPI = 100
 
 @dataclass(frozen=True)
 class JointSeries:
-    """One joint's commanded and read-back values over the ticks (NaN where stale)."""
+    """One joint's wanted (None in raw ticks), commanded and read-back values over the ticks
+    (NaN where stale)."""
 
     name: str
     servo_id: int
     unit: str
     commanded: np.ndarray  # (N,)
     read_back: np.ndarray  # (N,)
+    wanted: np.ndarray | None = None
 
     @property
     def error(self) -> np.ndarray:
-        return self.commanded - self.read_back
+        """Read-back minus wanted (minus commanded in raw ticks)."""
+        return self.read_back - (self.commanded if self.wanted is None else self.wanted)
 
 
 @dataclass(frozen=True)
@@ -51,6 +57,7 @@ class PlotSummary:
     joints: tuple[str, ...]
     units: tuple[str, ...]
     counts: TickCounts  # the run's counts, as the run summary and the end record give them
+    tracking: tuple[Tracking, ...]  # read-back against wanted, as the run summary gives it
     rig_loaded: bool
     truncated: bool
 
@@ -112,13 +119,15 @@ def joint_series(telemetry: Telemetry, rig=None) -> list[JointSeries]:
         if joint is None:
             out.append(JointSeries(entry.joint, sid, "ticks", cmd, rb))
             continue
-        unit, scale = _PLOT_UNITS[Channel(joint.drives).unit]
+        channel = Channel(joint.drives)
+        unit, scale = _PLOT_UNITS[channel.unit]
 
         def convert(ticks, joint=joint, scale=scale):
             with np.errstate(invalid="ignore"):
                 return scale * joint.linkage.value_from_joint(joint.joint_from_ticks(ticks))
 
-        out.append(JointSeries(joint.name, sid, unit, convert(cmd), convert(rb)))
+        wanted = scale * telemetry.poses("want_pose")[:, channel.index]
+        out.append(JointSeries(joint.name, sid, unit, convert(cmd), convert(rb), wanted))
     return out
 
 
@@ -167,16 +176,25 @@ def plot_telemetry(path, out, *, joints=None, size_px: tuple[int, int] | None = 
     t = telemetry.times()
     period, overrun_t, stale, faults, injected = _marks(telemetry)
 
+    by_joint = {x.name: x for x in tracking_of(telemetry.header, telemetry.ticks) if x.samples}
     fig = Figure(figsize=(width / DPI, height / DPI), dpi=DPI, layout="constrained")
     FigureCanvasAgg(fig)
     axes = fig.subplots(2 * len(series), 1, sharex=True, squeeze=False,
                         gridspec_kw={"height_ratios": [3, 1.4] * len(series)})[:, 0]
     for n, s in enumerate(series):
         top, bottom = axes[2 * n], axes[2 * n + 1]
-        top.plot(t, s.commanded, color="tab:blue", lw=1.6, label="commanded")
+        if s.wanted is not None:
+            top.plot(t, s.wanted, color="0.25", lw=2.4, alpha=0.45, label="wanted")
+        top.plot(t, s.commanded, color="tab:blue", lw=1.2, label="commanded")
         top.plot(t, s.read_back, color="tab:orange", lw=1.4, ls="--", label="read-back")
-        bottom.plot(t, s.error, color="tab:purple", lw=1.2, label="commanded - read-back")
+        bottom.plot(t, s.error, color="tab:purple", lw=1.2,
+                    label="commanded - read-back" if s.wanted is None else "read-back - wanted")
         bottom.axhline(0.0, color="0.6", lw=0.8)
+        figures = by_joint.get(s.name)
+        if figures is not None and s.wanted is not None:
+            bottom.text(0.005, 0.95, f"RMS {figures.rms:.3f} {figures.unit}, p99 {figures.p99:.3f} {figures.unit}",
+                        transform=bottom.transAxes, va="top", fontsize=9,
+                        bbox={"facecolor": "white", "alpha": 0.8, "lw": 0})
         stale_t = np.asarray(stale.get(s.servo_id, []))
         if stale_t.size:
             at = np.interp(stale_t, t, np.nan_to_num(s.commanded))
@@ -193,7 +211,7 @@ def plot_telemetry(path, out, *, joints=None, size_px: tuple[int, int] | None = 
                                transform=xaxis, color="orange", alpha=0.35, lw=0)
             ax.grid(True, alpha=0.3)
         top.set_ylabel(f"{s.name}\n[{s.unit}]")
-        bottom.set_ylabel(f"error\n[{s.unit}]")
+        bottom.set_ylabel(("error" if s.wanted is None else "read-back\n- wanted") + f"\n[{s.unit}]")
         if n == 0:
             from matplotlib.lines import Line2D
             from matplotlib.patches import Patch
@@ -216,7 +234,14 @@ def plot_telemetry(path, out, *, joints=None, size_px: tuple[int, int] | None = 
     h = telemetry.header
     end = telemetry.end
     counts = TickCounts.of(telemetry.ticks, period, end)
+    tracking = tracking_of(h, telemetry.ticks)
     title = f"rig {h.rig or '?'} · motion {h.motion} · {h.rate_hz:g} Hz\n{counts.words()}"
+    if any(x.samples for x in tracking):
+        whole = [x for x in tracking if x.name == TRANSLATION and x.samples]
+        track = f": translation {whole[0].rms:.3f} mm RMS, {whole[0].p99:.3f} p99" if whole else ""
+        lead = (f"feed-forward {min(h.lead_ms.values()):.1f}-{max(h.lead_ms.values()):.1f} ms"
+                if h.lead_ms else "no feed-forward")
+        title += f"\nread-back vs wanted at the same tick{track} · {lead}"
     sub = f"{Path(path).name}"
     if end is not None:
         sub += f" · ended: {end.reason or '?'}"
@@ -231,4 +256,4 @@ def plot_telemetry(path, out, *, joints=None, size_px: tuple[int, int] | None = 
     with atomic_output(out) as tmp:  # a failed plot leaves what was there
         fig.savefig(tmp, dpi=DPI, format="png")
     return PlotSummary(out, (width, height), tuple(s.name for s in series), tuple(s.unit for s in series),
-                       counts, rig is not None, telemetry.truncated)
+                       counts, tuple(tracking), rig is not None, telemetry.truncated)

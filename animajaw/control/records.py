@@ -80,8 +80,9 @@ class ServoEntry:
 class Header:
     """The first line: what ran, on what, at which rate. ``parts``: the motion's named parts
     as (name, start_s, end_s, kind) in trajectory time, kind a ``MotionName`` value or "" (a
-    file written before parts had kinds reads with ""); ``extra``: keys this version does not
-    know, kept as they were."""
+    file written before parts had kinds reads with ""); ``lead_ms``: how far ahead the loop
+    commanded each joint (feed-forward, by joint name; empty without it); ``extra``: keys this
+    version does not know, kept as they were."""
 
     rig: str
     rate_hz: float
@@ -92,6 +93,7 @@ class Header:
     port: str = ""
     baud: int | None = None
     virtual: bool | None = None
+    lead_ms: dict[str, float] = field(default_factory=dict)
     version: int = VERSION
     extra: dict = field(default_factory=dict)
 
@@ -106,10 +108,12 @@ class Header:
                "port": self.port, "baud": self.baud}
         if self.virtual is not None:
             doc["virtual"] = self.virtual
+        if self.lead_ms:
+            doc["lead_ms"] = dict(self.lead_ms)
         return {**doc, **self.extra}
 
     _KNOWN = ("type", "format", "version", "rig", "rate_hz", "stop_policy", "motion", "parts",
-              "servos", "port", "baud", "virtual")
+              "servos", "port", "baud", "virtual", "lead_ms")
 
     @classmethod
     def from_json(cls, doc: dict) -> "Header":
@@ -131,10 +135,15 @@ class Header:
         except (KeyError, TypeError, ValueError):
             raise RecordError("servos", doc.get("servos"), "a list of {id, model, joint, drives}") from None
         baud = doc.get("baud")
+        leads = doc.get("lead_ms") or {}
+        if not isinstance(leads, dict) or any(isinstance(v, bool) or not isinstance(v, (int, float))
+                                              for v in leads.values()):
+            raise RecordError("lead_ms", leads, "a table of joint name: lead in ms")
         return cls(rig=str(doc.get("rig", "")), rate_hz=rate, motion=str(doc.get("motion", "trajectory")),
                    stop_policy=str(doc.get("stop_policy", "")), parts=tuple(parts), servos=servos,
                    port=str(doc.get("port", "")), baud=int(baud) if isinstance(baud, (int, float)) else None,
-                   virtual=doc.get("virtual"), version=version,
+                   virtual=doc.get("virtual"), lead_ms={str(k): float(v) for k, v in leads.items()},
+                   version=version,
                    extra={k: v for k, v in doc.items() if k not in cls._KNOWN})
 
 
@@ -144,8 +153,10 @@ class TickRecord:
 
     k: tick number (deadlines ``t0 + k / rate``; a jump means skipped deadlines). t_s: motion
     time of the tick (negative during the blend-in from the start pose). deadline_s, start_s,
-    end_s: the loop clock's seconds. want_pose: the trajectory's pose at ``t_s``; cmd_pose:
-    the pose the safety envelope let through; rb_pose: the read-back pose (forward kinematics of
+    end_s: the loop clock's seconds. want_pose: the trajectory's pose at ``t_s``; ahead_pose:
+    the pose asked of the safety envelope, the trajectory ahead by each joint's feed-forward lead
+    (None without feed-forward, and in a file written before it); cmd_pose: the pose the
+    safety envelope let through; rb_pose: the read-back pose (forward kinematics of
     the last good read-back of each servo; None in a file that lacks it). cmd_ticks / rb_ticks /
     current_raw: per servo ID (rb_ticks None where this tick's read was stale). stale: servo IDs
     with no valid reply. faults: what went wrong, per servo. interventions: the envelope's, as
@@ -161,6 +172,7 @@ class TickRecord:
     start_s: float | None = None
     end_s: float | None = None
     want_pose: JawPose | None = None
+    ahead_pose: JawPose | None = None
     cmd_pose: JawPose | None = None
     rb_pose: JawPose | None = None
     rb_ticks: dict[int, int | None] = field(default_factory=dict)
@@ -198,6 +210,8 @@ class TickRecord:
             "stale": self.stale, "faults": [f.to_json() for f in self.faults],
             "interventions": self.interventions, "read": self.read, "retries": self.retries,
         }
+        if self.ahead_pose is not None:
+            doc["ahead_pose"] = _pose_json(self.ahead_pose)
         if self.injected is not None:
             doc["injected"] = [e.to_json() for e in self.injected]
         return doc
@@ -214,6 +228,7 @@ class TickRecord:
                 deadline_s=_opt_float(doc.get("deadline_s")), start_s=_opt_float(doc.get("start_s")),
                 end_s=_opt_float(doc.get("end_s")),
                 want_pose=_pose(doc.get("want_pose"), "want_pose"),
+                ahead_pose=_pose(doc.get("ahead_pose"), "ahead_pose"),
                 cmd_pose=_pose(doc.get("cmd_pose"), "cmd_pose"),
                 rb_pose=_pose(doc.get("rb_pose"), "rb_pose"), rb_ticks=_by_servo(doc.get("rb_ticks")),
                 current_raw=_by_servo(doc.get("current_raw")),
@@ -229,7 +244,7 @@ class TickRecord:
             raise RecordError("tick", str(exc), "a tick record as animajaw writes it") from None
 
 
-POSE_FIELDS = ("want_pose", "cmd_pose", "rb_pose")
+POSE_FIELDS = ("want_pose", "ahead_pose", "cmd_pose", "rb_pose")
 
 
 def is_overrun(deadline_s: float | None, end_s: float | None, period_s: float) -> bool:

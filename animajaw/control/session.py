@@ -18,7 +18,8 @@ import math
 from dataclasses import dataclass, field
 from enum import StrEnum
 
-from animajaw.control.loop import DEFAULT_RATE_HZ, LOST_AFTER_TICKS, ControlLoop, LoopConfig, LoopStop
+from animajaw.control.loop import (DEFAULT_RATE_HZ, LOST_AFTER_TICKS, ControlLoop, LoopConfig, LoopStop,
+                                   feed_forward_leads)
 from animajaw.control.records import End, Event, Header, ServoEntry, TickCounts, part_tuple
 from animajaw.errors import AnimajawError, CommError, PortError, PortLostError, ServoError, TelemetryError
 
@@ -47,6 +48,7 @@ class RunOptions:
     configure: bool = False
     watchdog_ms: int = DEFAULT_WATCHDOG_MS
     lost_after_ticks: int = LOST_AFTER_TICKS
+    feed_forward: bool = True  # command each joint ahead by its lead (where the rig gives one)
 
     def __post_init__(self):
         if self.stop_policy not in tuple(StopPolicy):
@@ -196,14 +198,18 @@ class RigSession:
             self.check_servos()
             self.check_eeprom()
             start_pose, start_ticks = self.read_start()
-            self.arm()
             planned = trajectory.blend_from(start_pose)
-            _event(self.telemetry, self.clock.now_s(), "start", blend_s=planned.duration_s - trajectory.duration_s)
+            # everything slow is done before the watchdog is armed: from then on the bus must
+            # hear from the controller within the watchdog's period
             self.loop = ControlLoop(self.rig, self.bus, planned, self.clock, self.telemetry,
                                     LoopConfig(self.options.rate_hz, self.options.lost_after_ticks,
-                                               watchdog_s=self._watchdog_s()),
+                                               watchdog_s=self._watchdog_s(),
+                                               feed_forward=self.options.feed_forward),
                                     stop_requested=stop_requested, on_tick=on_tick,
                                     fault_events=fault_events)
+            self.loop.ready(start_pose)
+            self.arm()
+            _event(self.telemetry, self.clock.now_s(), "start", blend_s=planned.duration_s - trajectory.duration_s)
             self.loop.run(start_pose, start_ticks)
             if stop_requested():
                 result = RunResult(EXIT_INTERRUPTED, "interrupted", "stopped on request")
@@ -266,4 +272,7 @@ class RigSession:
             parts=tuple(part_tuple(p) for p in meta.get("parts", ())),
             servos=tuple(ServoEntry(j.servo.servo_id, j.servo.profile.key, j.name, j.drives)
                          for j in self.rig.joints),
-            port=self.bus.port.getPortName(), baud=self.bus.baud_bps, virtual=virtual)
+            port=self.bus.port.getPortName(), baud=self.bus.baud_bps, virtual=virtual,
+            lead_ms={name: round(lead * 1e3, 6) for name, lead in
+                     feed_forward_leads(self.rig, 1.0 / self.options.rate_hz).items()}
+            if self.options.feed_forward else {})

@@ -75,6 +75,8 @@ class Joint:
     limits_rad: joint-angle range (rad from rest). velocity_limit_rad_s,
     acceleration_limit_rad_s2: limits on the joint angle's rate, per joint.
     linkage: an object of :mod:`animajaw.kinematics.linkages` (joint_from_value/value_from_joint).
+    lead_s: how long the read-back trails the command beyond the control loop's own hold of a
+        goal (the servo's response; ``[joints.response] lead_ms``), None where never measured.
     """
 
     name: str
@@ -84,6 +86,7 @@ class Joint:
     limits_rad: tuple[float, float]
     velocity_limit_rad_s: float
     acceleration_limit_rad_s2: float
+    lead_s: float | None = None
 
     @property
     def channel_index(self) -> int:

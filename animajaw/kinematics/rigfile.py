@@ -16,6 +16,9 @@ Layout (lengths in mm, angles in degrees in the file; SI inside)::
     [joints.servo]  id, model (firmware profile key), protocol, zero_offset_ticks, direction
     [joints.servo.eeprom]  item = raw value (operating_mode, min/max_position_limit, ...)
     [joints.linkage]  type = "direct" | "lead_screw" | "horn_push_rod" | "crank_slider" + geometry
+    [joints.response]  lead_ms: how long the joint's read-back trails its command beyond the
+                       loop's own hold (fitted by `animajaw tune` / `calibrate --response`);
+                       the loop commands ahead by it (optional: no table, no feed-forward)
 
 Every problem raises :class:`animajaw.errors.DataFileError` naming the file, the key, the value
 and what was expected.
@@ -48,7 +51,8 @@ GEOMETRY_KEYS = ("condyle_left_mm", "condyle_right_mm", "incisor_mm", "path_angl
 ENVELOPE_KEYS = ("hinge_deg", "lateral_mm", "path_mm_closed", "path_mm_open", "normal_mm",
                  "throat_up_mm", "throat_forward_mm")
 JOINT_KEYS = ("name", "drives", "limits_deg", "velocity_limit_deg_s", "acceleration_limit_deg_s2",
-              "servo", "linkage")
+              "servo", "linkage", "response")
+RESPONSE_KEYS = ("lead_ms",)
 SERVO_KEYS = ("id", "model", "protocol", "zero_offset_ticks", "direction", "eeprom")
 LINKAGE_KEYS = {
     "direct": ("type", "ratio"),
@@ -72,6 +76,9 @@ RANGES = {
     "rest_angle_deg": ANGLE_DEG,
 }
 ENVELOPE_RANGES = {"hinge_deg": Range(-10.0, 60.0, "deg")}
+#: A joint's response lead: a servo answering a goal more than half a second late is no show
+#: servo (a Dynamixel's is about 10 ms).
+LEAD_MS = Range(0.0, 500.0, "ms")
 
 
 def rig_path(name_or_path) -> Path:
@@ -278,6 +285,7 @@ def _joint(r: _Reader) -> Joint:
         velocity_limit_rad_s=math.radians(r.number("velocity_limit_deg_s", positive=True)),
         acceleration_limit_rad_s2=math.radians(r.number("acceleration_limit_deg_s2",
                                                         positive=True)),
+        lead_s=_lead_s(r),
     )
     t_lo, t_hi = joint.limit_ticks()
     s_lo, s_hi = servo.position_limit_ticks()
@@ -290,6 +298,16 @@ def _joint(r: _Reader) -> Joint:
             r.fail("velocity_limit_deg_s", math.degrees(joint.velocity_limit_rad_s),
                    f"at most the servo's velocity_limit ({math.degrees(servo_max):.1f} deg/s)")
     return joint
+
+
+def _lead_s(r: _Reader) -> float | None:
+    """The joint's ``[joints.response] lead_ms`` in seconds, None when it has no response table."""
+    if r.table.get("response") is None:
+        return None
+    response = r.sub("response", keys=RESPONSE_KEYS)
+    if "lead_ms" not in response.table:
+        response.fail("lead_ms", None, f"the fitted lead, {LEAD_MS.expected()}")
+    return response.number("lead_ms", rng=LEAD_MS) * 1e-3
 
 
 def _check_reach(path, rig: Rig) -> None:
