@@ -95,6 +95,8 @@ IMAGE_PX = Range(MIN_IMAGE_PX, MAX_IMAGE_PX, "px", integer=True)
 #: The Bus Watchdog counts up to 127 units of 20 ms; a USB adapter's latency timer is 1-255 ms.
 WATCHDOG_MS = Range(0, 2540, "ms", integer=True)
 LATENCY_MS = Range(0.0, 255.0, "ms")
+#: How far a run's voice may be moved against its motion (--audio-offset-ms).
+AUDIO_OFFSET_MS = Range(-2000.0, 2000.0, "ms")
 
 
 def number(path, key: str, value, rng: Range = Range()) -> float:

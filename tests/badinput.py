@@ -93,6 +93,8 @@ def build_workspace(w: Path, telemetry_text: str) -> None:
     (w / "key-typo.json").write_text(_json_traj(hinge_rads=[0, 0]))
     (w / "wrong-format.json").write_text(_json_traj(format="something-else"))
     (w / "bad-shape.json").write_text(_json_traj(translation_m=[[0, 0]] * 2))
+    (w / "audio-meta.json").write_text(_json_traj(meta={"motion": "x", "audio": {"file": 3}}))
+    (w / "audio-missing.json").write_text(_json_traj(meta={"motion": "x", "audio": {"file": str(w / "gone.wav")}}))
     # keyframes and scenes
     kf = w / "motions"
     kf.mkdir()
@@ -217,6 +219,12 @@ CASES = [
          "a complete, readable WAV file"),
     case("run-motion-truncated-wav", "run --virtual --rig hinge-xm430 --motion {w}/truncated.wav", 1,
          "truncated.wav", "a complete, readable WAV file", sub=True),
+    case("run-audio-offset-range", R + " --audio-offset-ms 5000", 2, "--audio-offset-ms = '5000'", "<= 2000 ms"),
+    case("run-audio-offset-nan", R + " --audio-offset-ms nan", 2, "--audio-offset-ms = 'nan'"),
+    case("run-audio-offset-silent", R + " --audio-offset-ms 50", 2, "--audio-offset-ms", "a motion with a voice"),
+    case("run-audio-meta", "run --virtual --rig hinge-xm430 --motion {w}/audio-meta.json", 1, "meta.audio",
+         "an object", "WAV path"),
+    case("run-audio-missing", "run --virtual --rig hinge-xm430 --motion {w}/audio-missing.json", 1, "gone.wav"),
     case("run-port-missing", "run --rig hinge-xm430 --port {w}/no-such-port", 1, "--port", "an existing serial port"),
     case("run-port-file", "run --rig hinge-xm430 --port {w}/precious.txt", 1, "--port", "this is a file"),
     case("run-virtual-time-port", "run --rig hinge-xm430 --port /dev/null --virtual-time", 2, "--virtual-time",

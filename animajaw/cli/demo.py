@@ -63,7 +63,7 @@ def run(args) -> int:
         rig=args.rig, motion=args.motion, param=[], port=None, virtual=True, baud=DEFAULT_BAUD_BPS,
         rate=args.rate, telemetry=str(paths["telemetry"]), overwrite=False, faults=args.faults,
         stop=StopPolicy.HOLD, configure=True, watchdog_ms=DEFAULT_WATCHDOG_MS, latency_ms=None,
-        virtual_time=args.fast, feed_forward=True)
+        virtual_time=args.fast, feed_forward=True, audio_offset_ms=0.0)
     checked = run_cmd.check(run_args, telemetry=False)  # nothing is moved or written before this
     if args.bake:  # before the run: a bake made now must not share the CPU with it
         from animajaw.render.demo import demo_models
@@ -73,6 +73,7 @@ def run(args) -> int:
         demo_models(make=True, progress=True)
     args.out.mkdir(parents=True, exist_ok=True)
     kept = keep_previous(args.out)
+    voice = run_cmd.voice_of(run_args, checked[1], "demo")
     setup, trajectory = run_cmd.start(run_args, checked)
     viewer = None
     if args.window is not False:
@@ -84,7 +85,7 @@ def run(args) -> int:
     print(f"demo: {trajectory.meta.get('motion', args.motion)} on the virtual {args.rig} rig, "
           f"{trajectory.duration_s:.1f} s at {args.rate:g} Hz" + (", live window open" if viewer else ""),
           file=sys.stderr)
-    result = run_cmd.execute(setup, trajectory)
+    result = run_cmd.execute(setup, trajectory, voice=voice)
     code = run_cmd.report(setup, result)
     made = [paths["telemetry"]]
     plot_telemetry(paths["telemetry"], paths["tracking"])

@@ -7,7 +7,7 @@ import logging
 import signal
 import sys
 
-from animajaw.checks import LATENCY_MS, RATE_HZ, WATCHDOG_MS
+from animajaw.checks import AUDIO_OFFSET_MS, LATENCY_MS, RATE_HZ, WATCHDOG_MS
 from animajaw.cli.args import baud, integer, limits, number, plain
 from animajaw.control.loop import DEFAULT_RATE_HZ
 from animajaw.control.session import DEFAULT_WATCHDOG_MS, StopPolicy
@@ -50,6 +50,9 @@ def add_run_arguments(p) -> None:
                    "jaw is on the wanted pose at the tick it is wanted")
     p.add_argument("--virtual-time", action="store_true",
                    help="with --virtual: run in virtual time, as fast as the machine allows")
+    p.add_argument("--audio-offset-ms", type=number(AUDIO_OFFSET_MS), default=0.0, metavar="MS",
+                   help="a speech motion's voice is played with it, from the motion's start; this "
+                   f"much later (negative: earlier; default 0, {limits(AUDIO_OFFSET_MS)})")
     p.add_argument("--window", action="store_true",
                    help="show the skin live in a window (needs a display; see animajaw view)")
     p.add_argument("--keep-window", action="store_true",
@@ -89,6 +92,7 @@ def check(args, *, telemetry: bool = True):
     from animajaw.control.runner import default_telemetry_path
     from animajaw.emulator import parse_fault_spec
     from animajaw.kinematics.rigfile import load_rig
+    from animajaw.motions.audiosync import audio_of
     from animajaw.motions.source import load_motion, motion_files
     from animajaw.outputs import check_output
 
@@ -113,6 +117,9 @@ def check(args, *, telemetry: bool = True):
     if faults is not None:
         faults.check_servos(j.servo.servo_id for j in rig.joints)
     trajectory = load_motion(args.motion, args.param, None)
+    if args.audio_offset_ms and audio_of(trajectory.meta) is None:
+        raise OptionError("--audio-offset-ms", args.audio_offset_ms, "a motion with a voice (a WAV, "
+                          "or a Rhubarb track with its WAV beside it)")
     if telemetry:
         args.telemetry = check_output(args.telemetry or default_telemetry_path(), key="--telemetry",
                                       overwrite=args.overwrite,
@@ -153,8 +160,9 @@ def start(args, checked=None):
     return setup, trajectory
 
 
-def execute(setup, trajectory, *, quiet: bool = False, on_tick=None):
-    """Run with signal handling and a progress bar; returns the RunResult."""
+def execute(setup, trajectory, *, quiet: bool = False, on_tick=None, voice=None):
+    """Run with signal handling and a progress bar; returns the RunResult. ``voice``: a
+    :class:`~animajaw.control.voice.Voice` played with the motion (closed at the end)."""
     from tqdm import tqdm
 
     from animajaw.control.runner import run_setup
@@ -171,16 +179,34 @@ def execute(setup, trajectory, *, quiet: bool = False, on_tick=None):
         if on_tick is not None:
             on_tick(record)
 
+    kw = {}
+    if voice is not None:
+        kw = dict(on_start=voice.start, audio=voice.record, voice=voice.sync)
     try:
-        return run_setup(setup, trajectory, stop_requested=lambda: stopper.requested, on_tick=tick)
+        return run_setup(setup, trajectory, stop_requested=lambda: stopper.requested, on_tick=tick, **kw)
     finally:
         bar.close()
+        if voice is not None:
+            voice.close()
+
+
+def voice_of(args, trajectory, who: str, open_output=None):
+    """The trajectory's voice ready to play (None: a silent motion); says in one line when it
+    will not be heard."""
+    from animajaw.control.voice import prepare_voice
+
+    voice = prepare_voice(trajectory, offset_ms=args.audio_offset_ms, virtual_time=args.virtual_time,
+                          open_output=open_output)
+    if voice is not None and voice.note:
+        print(f"{who}: {voice.note}", file=sys.stderr)
+    return voice
 
 
 def report(setup, result) -> int:
     """The run's summary: every count (overruns, skipped ticks, stale reads, retries, injected
     faults; :meth:`TickCounts.words`, the same numbers as the end record and the plot)."""
     from animajaw.control.records import TickCounts
+    from animajaw.control import voicesync
     from animajaw.control.tracking import Tracking, words
 
     stats = result.stats
@@ -201,13 +227,23 @@ def report(setup, result) -> int:
         print(f"run ended early: {summary}; {where}")
     if tracking:
         print(tracking)
+    voice = voicesync.words(stats.get("voice"))
+    if voice:
+        print(voice)
     if result.exit_code != 0:
         print(f"animajaw run: {result.message}; {where}", file=sys.stderr)
     return result.exit_code
 
 
 def run(args) -> int:
-    setup, trajectory = start(args)
+    checked = check(args)
+    voice = voice_of(args, checked[1], "animajaw run")  # before anything is written: it reads the clip
+    try:
+        setup, trajectory = start(args, checked)
+    except BaseException:
+        if voice is not None:
+            voice.close()
+        raise
     viewer = None
     if args.window:
         from animajaw.render.live import spawn_viewer
@@ -217,7 +253,7 @@ def run(args) -> int:
         if viewer is None:
             print("animajaw run: no display for --window (DISPLAY is not set; try xvfb-run -a, or "
                   "animajaw render afterwards)", file=sys.stderr)
-    result = execute(setup, trajectory)
+    result = execute(setup, trajectory, voice=voice)
     code = report(setup, result)
     finish_viewer(viewer, "animajaw run", keep=args.keep_window)
     return code

@@ -99,6 +99,7 @@ class LoopStats:
     max_late_s: float = 0.0
     stale_by_servo: dict = field(default_factory=dict)
     tracking: TrackingStats | None = None  # read-back against wanted, fed like ``counts``
+    voice: object | None = None  # a VoiceSync when the run plays a voice, fed like ``counts``
 
     ticks = property(lambda self: self.counts.ticks)
     overruns = property(lambda self: self.counts.overruns)
@@ -107,9 +108,11 @@ class LoopStats:
     retries = property(lambda self: self.counts.retries)
 
     def as_dict(self) -> dict:
-        out = {k: v for k, v in vars(self).items() if k not in ("counts", "tracking")}
+        out = {k: v for k, v in vars(self).items() if k not in ("counts", "tracking", "voice")}
         if self.tracking is not None:
             out["tracking"] = [t.to_json() for t in self.tracking.result()]
+        if self.voice is not None:
+            out["voice"] = self.voice.result()
         return {**self.counts.as_dict(), **out}
 
 
@@ -117,7 +120,8 @@ class ControlLoop:
     """Runs ``trajectory`` on ``bus`` for ``rig``; ``stop_requested()`` is polled every tick."""
 
     def __init__(self, rig, bus, trajectory, clock, telemetry, config: LoopConfig | None = None,
-                 *, stop_requested=lambda: False, on_tick=None, fault_events=None):
+                 *, stop_requested=lambda: False, on_tick=None, fault_events=None, on_start=None,
+                 voice=None):
         self.rig = rig
         self.bus = bus
         self.trajectory = trajectory
@@ -126,10 +130,13 @@ class ControlLoop:
         self.config = config or LoopConfig()
         self.stop_requested = stop_requested
         self.on_tick = on_tick
+        # called once the loop's clock is fixed, before the first tick, with the clock's time of
+        # the motion's time zero (what a voice is started on)
+        self.on_start = on_start
         # a virtual bus's injected faults, logged into the tick in which they happened
         self.fault_events = fault_events
         self._faults_logged = 0
-        self.stats = LoopStats(tracking=TrackingStats.of_rig(rig))
+        self.stats = LoopStats(tracking=TrackingStats.of_rig(rig), voice=voice)
         self._joint_by_servo = {j.servo.servo_id: j for j in rig.joints}
         self._last_ticks: dict[int, int] = {}
         self._stale_run: dict[int, int] = dict.fromkeys(self._joint_by_servo, 0)
@@ -164,6 +171,8 @@ class ControlLoop:
         t0 = self._last_packet_s = self.clock.now_s()
         k = 0
         self._t0, self._n_ticks, self._traj_t0 = t0, n_ticks, traj_t0
+        if self.on_start is not None:
+            self.on_start(self.motion_clock_s(0.0))
         try:
             while k < n_ticks:
                 if self.stop_requested():
@@ -187,6 +196,11 @@ class ControlLoop:
             return self.stats
         finally:
             self._flush()  # the last tick (or the one that raised LoopStop) is logged in any case
+
+    def motion_clock_s(self, motion_s: float) -> float:
+        """The loop clock's time of motion time ``motion_s`` (the ticks' ``t_s``): tick ``k``
+        samples the trajectory at ``traj_t0 + k * period`` at its deadline ``t0 + k * period``."""
+        return self._t0 + motion_s + self._motion_offset_s - self._traj_t0
 
     def ready(self, start_pose) -> None:
         """Build the safety envelope for a start at ``start_pose`` (tens of milliseconds: the
@@ -346,6 +360,8 @@ class ControlLoop:
         self.telemetry.write(record)
         self.stats.counts.add(record, self.config.period_s)
         self.stats.tracking.add(record)
+        if self.stats.voice is not None:
+            self.stats.voice.add(record)
         if self.on_tick is not None:
             self.on_tick(record)
 

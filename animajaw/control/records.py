@@ -77,11 +77,39 @@ class ServoEntry:
 
 
 @dataclass(frozen=True)
+class RunAudio:
+    """A run's voice as its header keeps it: the WAV ``file``, the motion time its first sample
+    was due (``start_s``: the motion's own start plus ``offset_ms``, what --audio-offset-ms
+    asked) and ``output``: "played" or why it was not (no output, virtual time)."""
+
+    file: str
+    start_s: float
+    offset_ms: float = 0.0
+    output: str = ""
+
+    def to_json(self) -> dict:
+        return {"file": self.file, "start_s": self.start_s, "offset_ms": self.offset_ms,
+                "output": self.output}
+
+    @classmethod
+    def from_json(cls, doc) -> "RunAudio":
+        try:
+            out = cls(str(doc["file"]), float(doc["start_s"]), float(doc.get("offset_ms", 0.0)),
+                      str(doc.get("output", "")))
+        except (KeyError, TypeError, ValueError, AttributeError):
+            raise RecordError("audio", doc, "{file, start_s, offset_ms, output}") from None
+        if not (math.isfinite(out.start_s) and math.isfinite(out.offset_ms)):
+            raise RecordError("audio", doc, "finite start_s and offset_ms")
+        return out
+
+
+@dataclass(frozen=True)
 class Header:
     """The first line: what ran, on what, at which rate. ``parts``: the motion's named parts
     as (name, start_s, end_s, kind) in trajectory time, kind a ``MotionName`` value or "" (a
     file written before parts had kinds reads with ""); ``lead_ms``: how far ahead the loop
-    commanded each joint (feed-forward, by joint name; empty without it); ``extra``: keys this
+    commanded each joint (feed-forward, by joint name; empty without it); ``audio``: the voice
+    played with the motion (None: a silent run); ``extra``: keys this
     version does not know, kept as they were."""
 
     rig: str
@@ -94,6 +122,7 @@ class Header:
     baud: int | None = None
     virtual: bool | None = None
     lead_ms: dict[str, float] = field(default_factory=dict)
+    audio: RunAudio | None = None
     version: int = VERSION
     extra: dict = field(default_factory=dict)
 
@@ -110,10 +139,12 @@ class Header:
             doc["virtual"] = self.virtual
         if self.lead_ms:
             doc["lead_ms"] = dict(self.lead_ms)
+        if self.audio is not None:
+            doc["audio"] = self.audio.to_json()
         return {**doc, **self.extra}
 
     _KNOWN = ("type", "format", "version", "rig", "rate_hz", "stop_policy", "motion", "parts",
-              "servos", "port", "baud", "virtual", "lead_ms")
+              "servos", "port", "baud", "virtual", "lead_ms", "audio")
 
     @classmethod
     def from_json(cls, doc: dict) -> "Header":
@@ -143,6 +174,7 @@ class Header:
                    stop_policy=str(doc.get("stop_policy", "")), parts=tuple(parts), servos=servos,
                    port=str(doc.get("port", "")), baud=int(baud) if isinstance(baud, (int, float)) else None,
                    virtual=doc.get("virtual"), lead_ms={str(k): float(v) for k, v in leads.items()},
+                   audio=None if doc.get("audio") is None else RunAudio.from_json(doc["audio"]),
                    version=version,
                    extra={k: v for k, v in doc.items() if k not in cls._KNOWN})
 

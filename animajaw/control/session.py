@@ -189,9 +189,9 @@ class RigSession:
 
     # -- the whole run ---------------------------------------------------------------------
     def run(self, trajectory, *, stop_requested=lambda: False, on_tick=None,
-            virtual: bool | None = None, fault_events=None) -> RunResult:
+            virtual: bool | None = None, fault_events=None, on_start=None, audio=None, voice=None) -> RunResult:
         self._fault_events = fault_events
-        self.telemetry.write(self._header(trajectory, virtual))
+        self.telemetry.write(self._header(trajectory, virtual, audio))
         result = None
         try:
             self.bus.open()
@@ -206,7 +206,7 @@ class RigSession:
                                                watchdog_s=self._watchdog_s(),
                                                feed_forward=self.options.feed_forward),
                                     stop_requested=stop_requested, on_tick=on_tick,
-                                    fault_events=fault_events)
+                                    fault_events=fault_events, on_start=on_start, voice=voice)
             self.loop.ready(start_pose)
             self.arm()
             _event(self.telemetry, self.clock.now_s(), "start", blend_s=planned.duration_s - trajectory.duration_s)
@@ -264,7 +264,7 @@ class RigSession:
             return RunResult(EXIT_FAULT, "telemetry", str(failure), stats)
         return result
 
-    def _header(self, trajectory, virtual: bool | None) -> Header:
+    def _header(self, trajectory, virtual: bool | None, audio=None) -> Header:
         meta = trajectory.meta
         return Header(
             rig=self.rig.name, rate_hz=self.options.rate_hz, stop_policy=self.options.stop_policy,
@@ -275,4 +275,5 @@ class RigSession:
             port=self.bus.port.getPortName(), baud=self.bus.baud_bps, virtual=virtual,
             lead_ms={name: round(lead * 1e3, 6) for name, lead in
                      feed_forward_leads(self.rig, 1.0 / self.options.rate_hz).items()}
-            if self.options.feed_forward else {})
+            if self.options.feed_forward else {},
+            audio=audio)

@@ -30,6 +30,7 @@ from animajaw.checks import (DURATION_S, MAX_HINGE_RAD, MAX_SAMPLES, MAX_TRANSLA
 from animajaw.errors import DataFileError
 from animajaw.inputs import PARSED_BYTES_PER_BYTE, check_input, parse_json, read_text
 from animajaw.kinematics.pose import CHANNELS
+from animajaw.motions.audiosync import AudioTrack
 from animajaw.motions.trajectory import Trajectory
 from animajaw.outputs import atomic_output
 
@@ -39,7 +40,7 @@ JSON_VERSIONS = (1,)
 JSON_KEYS = ("format", "version", "meta", "t_s", "hinge_rad", "translation_m", "throat_m")
 #: What a trajectory's meta may hold (what the motions write): anything else is a typo.
 META_KEYS = ("motion", "name", "kind", "description", "params", "parts", "rate_hz", "cycles",
-             "excursion_scale", "phases", "keys", "cues", "blend_in_s")
+             "excursion_scale", "phases", "keys", "cues", "blend_in_s", "audio")
 _HINGE = Range(-MAX_HINGE_RAD, MAX_HINGE_RAD, "rad")
 _SHIFT = Range(-MAX_TRANSLATION_M, MAX_TRANSLATION_M, "m")
 #: The range of each column after t_s.
@@ -112,6 +113,11 @@ def check_meta(path, meta) -> dict:
         raise DataFileError(path, "meta.rate_hz", meta["rate_hz"], RATE_HZ.expected())
     if "blend_in_s" in meta and DURATION_S.problem(meta["blend_in_s"]):
         raise DataFileError(path, "meta.blend_in_s", meta["blend_in_s"], DURATION_S.expected())
+    if "audio" in meta:
+        try:
+            AudioTrack.from_json(meta["audio"])
+        except ValueError as exc:
+            raise DataFileError(path, "meta.audio", meta["audio"], str(exc)) from None
     parts = meta.get("parts", [])
     if not isinstance(parts, list) or not all(
             isinstance(p, list) and len(p) in (3, 4) and isinstance(p[0], str)

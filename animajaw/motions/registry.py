@@ -13,6 +13,7 @@ from typing import Callable
 
 from animajaw.checks import MAX_DURATION_S, did_you_mean
 from animajaw.errors import ParameterError
+from animajaw.motions.audiosync import audio_of
 from animajaw.motions.chewing import chew
 from animajaw.motions.eating import eat, swallow
 from animajaw.motions.ops import blend_duration, blend_matrix
@@ -96,6 +97,7 @@ def sequence(parts: list[Trajectory], rate_hz: float = DEFAULT_RATE_HZ, name: st
     t_all, v_all, spans = [], [], []
     t_next = 0.0
     prev = None
+    audio = None  # the first part with a voice gives the sequence's, at that part's place
     for part in parts:
         part = part.resample(rate_hz)
         if prev is not None:
@@ -106,14 +108,19 @@ def sequence(parts: list[Trajectory], rate_hz: float = DEFAULT_RATE_HZ, name: st
                 v_all.append(vb)
                 t_next += tb[-1] + 1.0 / rate_hz
         t_part = part.t_s - part.t_s[0] + t_next
+        track = audio_of(part.meta)
+        if track is not None and audio is None:
+            audio = track.shifted(t_next - float(part.t_s[0]))
         spans.append((part.meta.get("motion", "?"), float(t_part[0]), float(t_part[-1]),
                       str(part.meta.get("kind", ""))))
         t_all.append(t_part)
         v_all.append(part.values)
         t_next = t_part[-1] + 1.0 / rate_hz
         prev = part
-    return Trajectory.from_values(np.concatenate(t_all), np.concatenate(v_all),
-                                  {"motion": name, "parts": spans, "rate_hz": rate_hz})
+    meta = {"motion": name, "parts": spans, "rate_hz": rate_hz}
+    if audio is not None:
+        meta["audio"] = audio.to_json()
+    return Trajectory.from_values(np.concatenate(t_all), np.concatenate(v_all), meta)
 
 
 def default_scene(rate_hz: float = DEFAULT_RATE_HZ, cycles: int = 8) -> Trajectory:
