@@ -370,6 +370,8 @@ CASES = [
     case("render-nodes-1e8", RT + " --nodes 100000000 --out {w}/x.png", 2, "--nodes = '100000000'", sub=True),
     case("render-size-huge", RT + " --size 100000x100000 --out {w}/x.png", 2, "--size = '100000x100000'",
          "<= 4096 px", sub=True),
+    case("render-audio-missing", "render {w}/audio-missing.json --out {w}/x.mp4", 1, "gone.wav"),
+    case("render-audio-meta", "render {w}/audio-meta.json --out {w}/x.mp4", 1, "meta.audio", "WAV path"),
     case("render-start-nan", RT + " --start nan --out {w}/x.png", 2, "--start = 'nan'"),
     case("render-error-mm-0", RT + " --error-mm 0 --out {w}/x.png", 2, "--error-mm = '0'"),
     case("render-fps-0", RT + " --fps 0 --out {w}/x.png", 2, "--fps = '0'"),

@@ -94,6 +94,20 @@ def audio_block(samples: np.ndarray, sample_rate_hz: float, start_s: float, bloc
     return out, first + frames >= x.shape[0]
 
 
+def aligned_clip(samples: np.ndarray, sample_rate_hz: float, at_s: float, duration_s: float) -> np.ndarray:
+    """A ``duration_s`` soundtrack holding ``samples`` with its first sample at ``at_s`` (cut
+    where it starts before 0 or runs past the end; silence elsewhere): a movie's sound, its
+    time 0 the first frame's."""
+    x = np.asarray(samples, dtype=float)
+    n = int(round(duration_s * sample_rate_hz))
+    out = np.zeros((n,) + x.shape[1:])
+    first = int(round(at_s * sample_rate_hz))
+    a, b = max(first, 0), min(first + x.shape[0], n)
+    if b > a:
+        out[a:b] = x[a - first:b - first]
+    return out
+
+
 @dataclass(frozen=True)
 class AudioTrack:
     """A motion's voice: the WAV ``file`` and the motion time its first sample is due,

@@ -96,8 +96,11 @@ def demo_pictures(telemetry_path, out_dir, *, source: str = "readback", nodes: i
     renderer = TrackRenderer(frames, opt, models)
     captured: dict[int, np.ndarray] = {}
     movie = out_dir / "skin.mp4"
+    from animajaw.render.sound import movie_sound
+
+    sound = movie_sound(track, track.frame_start_s(), len(frames), fps)
     try:
-        writer = FrameWriter(movie, fps, "movie")
+        writer = FrameWriter(movie, fps, "movie", sound=sound)
     except Exception as exc:  # no usable ffmpeg: imageio raises several kinds
         log.warning("MP4 writer unavailable (%s); writing a GIF", exc)
         movie, writer = out_dir / "skin.gif", FrameWriter(out_dir / "skin.gif", fps, "gif")

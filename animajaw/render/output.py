@@ -183,12 +183,13 @@ class FrameWriter:
     together (:mod:`animajaw.outputs`); ``discard()`` (after a failure) removes what was written,
     so an earlier file of that name is left as it was."""
 
-    def __init__(self, out, fps: float, kind: str | None = None, single: bool = False):
+    def __init__(self, out, fps: float, kind: str | None = None, single: bool = False, sound=None):
         import imageio.v2 as iio
 
         from animajaw.outputs import StagedFiles, TempOutput
 
         self.single = single
+        self.sound = sound  # (samples, rate) muxed into a movie when it is finished
         self.out = Path(out)
         self.kind = kind or output_kind(out)
         self.files: list[Path] = []
@@ -231,6 +232,10 @@ class FrameWriter:
         if self._writer is not None:
             try:
                 self._writer.close()
+                if self.kind == "movie" and self.sound is not None:
+                    from animajaw.render.sound import mux
+
+                    mux(self._temp.tmp, *self.sound)
             except BaseException:
                 self._writer = None
                 self._temp.discard()
@@ -262,10 +267,15 @@ def render_track(track: PoseTrack, out, opt: RenderOptions, progress: bool = Fal
         raise DataFileError(track.path, "--start/--end", f"{opt.start_s}..{opt.end_s}",
                             f"a time range inside {track.t_s[0]:.2f}..{track.t_s[-1]:.2f} s")
     kind = output_kind(out)
+    sound = None
+    if kind == "movie":
+        from animajaw.render.sound import movie_sound
+
+        sound = movie_sound(track, track.frame_start_s(opt.start_s), len(frames), opt.fps)
     t0 = clock()
     renderer = TrackRenderer(frames, opt, models)
     try:
-        writer = FrameWriter(out, opt.fps, kind, single=len(frames) == 1)
+        writer = FrameWriter(out, opt.fps, kind, single=len(frames) == 1, sound=sound)
     except BaseException:
         renderer.close()
         raise

@@ -21,6 +21,7 @@ import numpy as np
 
 from animajaw.errors import DataFileError
 from animajaw.kinematics.pose import JawPose
+from animajaw.motions.audiosync import AudioTrack, audio_of
 from animajaw.motions.shapes import MotionName
 
 SOURCES = ("readback", "commanded", "both")
@@ -55,6 +56,7 @@ class PoseTrack:
     path: str = ""
     kind: str = "telemetry"
     rate_hz: float = float("nan")
+    audio: AudioTrack | None = None  # the voice, its start in this track's time (a movie's sound)
 
     def __len__(self) -> int:
         return int(self.t_s.shape[0])
@@ -103,13 +105,17 @@ class PoseTrack:
             return np.zeros(0, dtype=int)
         if fps <= 0:
             raise ValueError(f"fps = {fps}: expected a positive frame rate")
-        t0 = self.t_s[0] if start_s is None else max(float(start_s), self.t_s[0])
+        t0 = self.frame_start_s(start_s)
         t1 = self.t_s[-1] if end_s is None else min(float(end_s), self.t_s[-1])
         if t1 < t0:
             return np.zeros(0, dtype=int)
         frame_t = t0 + np.arange(int(np.floor((t1 - t0) * fps + 1e-9)) + 1) / fps
         idx = np.searchsorted(self.t_s, frame_t + 1e-9, side="right") - 1
         return np.clip(idx, 0, len(self) - 1)
+
+    def frame_start_s(self, start_s: float | None = None) -> float:
+        """The time of a movie's first frame from ``start_s`` (default: the track's start)."""
+        return float(self.t_s[0] if start_s is None else max(float(start_s), self.t_s[0]))
 
     def resample(self, fps: float, start_s=None, end_s=None) -> "PoseTrack":
         return self.select(self.frame_indices(fps, start_s, end_s))
@@ -202,7 +208,9 @@ def track_from_ticks(ticks, header=None, path="", end=None) -> PoseTrack:
     parts = _parts(header.parts) if header is not None else ()
     return PoseTrack(t_s=t_s, commanded=cmd, readback=rb, loop_hz=_loop_rate(start),
                      fault_count=count, faults=text, parts=parts, path=str(path),
-                     kind="telemetry", rate_hz=header.rate_hz if header is not None else float("nan"))
+                     kind="telemetry", rate_hz=header.rate_hz if header is not None else float("nan"),
+                     audio=None if header is None or header.audio is None
+                     else AudioTrack(header.audio.file, header.audio.start_s))
 
 
 def track_from_trajectory(traj, path="") -> PoseTrack:
@@ -213,7 +221,8 @@ def track_from_trajectory(traj, path="") -> PoseTrack:
     return PoseTrack(t_s=t_s, commanded=cmd, readback=None, loop_hz=np.full(n, np.nan),
                      fault_count=np.zeros(n, dtype=int), faults=("",) * n,
                      parts=_parts((traj.meta or {}).get("parts")), path=str(path),
-                     kind="trajectory", rate_hz=float((traj.meta or {}).get("rate_hz", np.nan)))
+                     kind="trajectory", rate_hz=float((traj.meta or {}).get("rate_hz", np.nan)),
+                     audio=audio_of(traj.meta or {}))
 
 
 def is_telemetry(path) -> bool:
