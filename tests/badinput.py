@@ -115,6 +115,9 @@ def build_workspace(w: Path, telemetry_text: str) -> None:
     (scenes / "rate0.toml").write_text("rate_hz = 0\n[[steps]]\nmotion = 'eat'\n")
     (scenes / "motion-typo.toml").write_text("[[steps]]\nmotion = 'chwe'\n")
     (scenes / "param-typo.toml").write_text("[[steps]]\nmotion = 'chew'\nparams = { cylces = 2 }\n")
+    (scenes / "audio-missing.toml").write_text("[[steps]]\naudio = 'nope.wav'\n")
+    (scenes / "audio-and-motion.toml").write_text("[[steps]]\naudio = '../ok.wav'\nmotion = 'eat'\n")
+    (scenes / "audio-param.toml").write_text("[[steps]]\naudio = '../ok.wav'\nparams = { max_mm = 99 }\n")
     # audio and lip sync
     (w / "tiny.wav").write_bytes(b"RIFF\x10\x00\x00\x00WAVEfmt \x10\x00\x00\x00")
     _wav(w / "ok.wav", 16000, np.sin(np.arange(16000) * 0.3) * 20000)
@@ -287,6 +290,12 @@ CASES = [
     case("scene-motion-typo", "trajectory {w}/scenes/motion-typo.toml --out {w}/x.csv", 1, "steps[0].motion",
          "did you mean 'chew'?"),
     case("scene-param-typo", "trajectory {w}/scenes/param-typo.toml --out {w}/x.csv", 1, "steps[0]", "cylces"),
+    case("scene-audio-missing", "trajectory {w}/scenes/audio-missing.toml --out {w}/x.csv", 1,
+         "steps[0].audio = 'nope.wav'", "a WAV file in"),
+    case("scene-audio-and-motion", "trajectory {w}/scenes/audio-and-motion.toml --out {w}/x.csv", 1,
+         "steps[0]", "one of motion or audio"),
+    case("scene-audio-param", "trajectory {w}/scenes/audio-param.toml --out {w}/x.csv", 1, "steps[0].params",
+         "max_mm"),
     case("wav-tiny", "trajectory {w}/tiny.wav --out {w}/x.csv", 1, "tiny.wav", "a complete, readable WAV file"),
     case("wav-truncated", "trajectory {w}/truncated.wav --out {w}/x.csv", 1, "truncated.wav",
          "a complete, readable WAV file"),

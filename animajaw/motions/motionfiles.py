@@ -7,6 +7,7 @@ cut short.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from pathlib import Path
@@ -20,17 +21,18 @@ from animajaw.errors import DataFileError, ParameterError
 from animajaw.inputs import check_input, parse_json, read_text, read_toml
 from animajaw.kinematics.geometry import JawGeometry
 from animajaw.memory import require_memory
+from animajaw.motions.audiosync import AudioTrack
 from animajaw.motions.keyframes import EASINGS, Keyframe, from_keyframes
 from animajaw.motions.registry import MOTIONS, sequence
 from animajaw.motions.shapes import MotionName
-from animajaw.motions.speech import MOUTH_SHAPE_OPENING_MM, MouthCue
+from animajaw.motions.speech import MOUTH_SHAPE_OPENING_MM, MouthCue, speech_from_audio
 from animajaw.motions.trajectory import DEFAULT_RATE_HZ, Trajectory
 
 KEYFRAME_FILE_KEYS = ("name", "description", "kind", "keys")
 KEY_KEYS = ("t_s", "hinge_deg", "opening_mm", "lateral_mm", "protrusion_mm", "throat_up_mm",
             "throat_forward_mm", "ease")
 SCENE_KEYS = ("name", "description", "rate_hz", "steps")
-STEP_KEYS = ("motion", "params")
+STEP_KEYS = ("motion", "audio", "params")
 #: Ranges of a key's values (lengths in mm, angles in degrees).
 KEY_RANGES = {
     "t_s": DURATION_S,
@@ -109,8 +111,12 @@ def load_scene(path, rate_hz: float | None = None) -> Trajectory:
     for i, step in enumerate(steps):
         step = _table(path, f"steps[{i}]", step)
         check_keys(path, step, STEP_KEYS, f"steps[{i}].")
-        name = step.get("motion")
         params = _table(path, f"steps[{i}].params", step.get("params", {}))
+        if "audio" in step:
+            parts.append(_speech_step(path, i, step, params, rate))
+            total += parts[-1].duration_s
+            continue
+        name = step.get("motion")
         local = path.parent.parent / "motions" / f"{name}.toml" if isinstance(name, str) else None
         if local is None or not (local.is_file() or name in MOTIONS):
             raise DataFileError(path, f"steps[{i}].motion", name, "a motion name: one of "
@@ -136,6 +142,33 @@ def load_scene(path, rate_hz: float | None = None) -> Trajectory:
 
 
 # ---- audio and lip sync ---------------------------------------------------------------------
+def with_audio(traj: Trajectory, wav, start_s: float = 0.0) -> Trajectory:
+    """``traj`` with its voice: ``wav`` (resolved), its first sample due at motion time
+    ``start_s``."""
+    track = AudioTrack(str(Path(wav).resolve()), start_s)
+    return dataclasses.replace(traj, meta={**traj.meta, "audio": track.to_json()})
+
+
+def _speech_step(path, i: int, step: dict, params: dict, rate: float) -> Trajectory:
+    """A scene's spoken step: ``audio`` a WAV in the scene's motions folder (or a path beside
+    the scene), speech from it with ``params``, its voice kept."""
+    key = f"steps[{i}].audio"
+    name = step["audio"]
+    if "motion" in step:
+        raise DataFileError(path, f"steps[{i}]", "motion and audio", "one of motion or audio")
+    if not isinstance(name, str) or not name.lower().endswith(".wav"):
+        raise DataFileError(path, key, name, "a WAV file name")
+    wav = next((c for c in (path.parent.parent / "motions" / name, path.parent / name) if c.is_file()), None)
+    if wav is None:
+        raise DataFileError(path, key, name, f"a WAV file in {path.parent.parent / 'motions'}")
+    samples, fs = read_wav(wav)
+    try:
+        part = speech_from_audio(samples, fs, rate_hz=rate, **params)
+    except (ValueError, TypeError) as exc:
+        raise DataFileError(path, f"steps[{i}].params", params, f"speech parameters ({exc})") from None
+    return with_audio(part, wav)
+
+
 def read_wav(path) -> tuple[np.ndarray, float]:
     """(samples float in [-1, 1], (N,) or (N, channels); sample rate Hz). DataFileError for a
     file that is not a complete WAV, an unusual rate, or audio over an hour long."""

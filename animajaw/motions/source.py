@@ -6,14 +6,12 @@ An I/O leaf of the motions package (it reads files); the pure generators live be
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
 from animajaw.checks import RATE_HZ, did_you_mean
 from animajaw.errors import DataFileError, OptionError, ParameterError
 from animajaw.inputs import parse_json, read_text
 from animajaw.motions import io, motionfiles
-from animajaw.motions.audiosync import AudioTrack
 from animajaw.motions.registry import MOTIONS
 from animajaw.motions.shapes import MotionName
 from animajaw.motions.speech import (AUDIO_PARAMS, CUE_PARAMS, SPEECH_RATE_HZ, speech_from_audio,
@@ -63,14 +61,14 @@ def load_motion(motion: str, params=(), rate_hz: float | None = None):
     suffix = path.suffix.lower()
     if suffix == ".wav":
         samples, fs = motionfiles.read_wav(path)
-        return with_audio(speech_from_audio(samples, fs, rate_hz=rate_hz or SPEECH_RATE_HZ,
+        return motionfiles.with_audio(speech_from_audio(samples, fs, rate_hz=rate_hz or SPEECH_RATE_HZ,
                                             **_speech_params(params, AUDIO_PARAMS, "speech from audio")),
                           path)
     if suffix in (".tsv", ".txt") or (suffix == ".json" and _is_rhubarb_json(path)):
         kw = _speech_params(params, CUE_PARAMS, "lip sync")
         traj = speech_from_cues(motionfiles.load_rhubarb(path), rate_hz=rate_hz or SPEECH_RATE_HZ, **kw)
         wav = _rhubarb_sound(path)
-        return with_audio(traj, wav) if wav is not None else traj
+        return motionfiles.with_audio(traj, wav) if wav is not None else traj
     if params:
         raise OptionError("--param", params[0], f"no parameters: {path.name} takes none")
     if suffix == ".toml":
@@ -82,13 +80,6 @@ def load_motion(motion: str, params=(), rate_hz: float | None = None):
         return traj.resample(rate_hz) if rate_hz else traj
     raise DataFileError(path, "motion", path.name,
                         ".wav, .tsv/.json (Rhubarb), .toml (keyframes, scene) or .csv/.json (trajectory)")
-
-
-def with_audio(traj, wav: Path, start_s: float = 0.0):
-    """``traj`` with its voice: ``wav`` (resolved), its first sample due at motion time
-    ``start_s``."""
-    return dataclasses.replace(traj, meta={**traj.meta,
-                                           "audio": AudioTrack(str(Path(wav).resolve()), start_s).to_json()})
 
 
 def _rhubarb_sound(path: Path) -> Path | None:
