@@ -35,10 +35,12 @@ def _start_bus(tmp_path):
 
 
 def _start_run(tmp_path, device, telemetry):
+    # a 400 ms watchdog: on a loaded machine (load 6-8 on 2 cores) the controller's own stalls
+    # reach 150 ms, and a 100 ms watchdog expired before the kill this test is about
     return subprocess.Popen(
         [sys.executable, "-m", "animajaw", "run", "--rig", "hinge-xm430", "--motion", "chew",
          "--param", "cycles=60", "--port", device, "--baud", str(BAUD), "--latency-ms", "2",
-         "--configure", "--watchdog-ms", "100", "--telemetry", str(telemetry)],
+         "--configure", "--watchdog-ms", "400", "--telemetry", str(telemetry)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -72,7 +74,7 @@ def test_killed_controller_leaves_the_servos_stopped_by_the_watchdog(tmp_path, p
     _wait_ticks(telemetry, 150, run)
     run.send_signal(signal.SIGKILL)  # no chance to stop the servos itself
     run.wait(timeout=10)
-    time.sleep(0.5)  # well past the 100 ms watchdog
+    time.sleep(1.0)  # well past the 400 ms watchdog
     port = PortHandler(device)
     assert port.openPort() and port.setBaudRate(BAUD)
     ph = PacketHandler(2.0)
