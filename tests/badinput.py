@@ -61,6 +61,8 @@ def _json_traj(**over) -> str:
 def build_workspace(w: Path, telemetry_text: str) -> None:
     """Every input the cases read, good and broken (names say which)."""
     (w / "folder").mkdir()
+    (w / "nobody.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\ng helper-tongue\nf 1 2 3\n")
+    (w / "badvertex.obj").write_text("v 0 0 0\nv 1 zero 0\n")
     (w / "existing.jsonl").write_text(telemetry_text)
     (w / "t.jsonl").write_text(telemetry_text)
     lines = telemetry_text.splitlines()
@@ -180,6 +182,20 @@ TUNE = "tune {w}/t.jsonl"
 VB = "virtual-bus --servo 1:xm430-w350"
 
 CASES = [
+    # ---- face ----
+    case("face-missing-obj", "face import-makehuman {w}/missing.obj --out {w}/h.ply", 1, "missing.obj",
+         "an existing OBJ file"),
+    case("face-binary-obj", "face import-makehuman {w}/binary.jsonl --out {w}/h.ply", 1, "binary.jsonl"),
+    case("face-no-body", "face import-makehuman {w}/nobody.obj --out {w}/h.ply", 1, "nobody.obj",
+         "group = 'body'"),
+    case("face-bad-vertex", "face import-makehuman {w}/badvertex.obj --out {w}/h.ply", 1, "badvertex.obj",
+         "line 2", "v X Y Z"),
+    case("face-out-is-input", "face import-makehuman {w}/nobody.obj --out {w}/nobody.obj", 2, "--out",
+         "ending in"),
+    case("face-out-suffix", "face import-makehuman {w}/nobody.obj --out {w}/h.txt", 2, "--out", ".ply"),
+    case("face-out-folder", "face import-makehuman {w}/nobody.obj --out {w}/folder", 2, "--out"),
+    case("face-out-unwritable", "face import-makehuman {w}/nobody.obj --out /proc/h.ply", 1, "/proc/h.ply",
+         "writable"),
     # ---- run ----
     case("run-rate-0", R + " --rate 0", 2, "--rate = '0'", "> 0 and <= 1000 Hz", sub=True),
     case("run-rate-negative", R + " --rate -100", 2, "--rate = '-100'"),

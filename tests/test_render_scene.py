@@ -89,12 +89,33 @@ def test_mouth_region_changes_when_the_jaw_opens_and_the_forehead_does_not(model
     scene.close()
     mouth_diff = np.abs(_crop(img_open, mouth) - _crop(img_closed, mouth)).mean()
     forehead_diff = np.abs(_crop(img_open, forehead) - _crop(img_closed, forehead)).mean()
-    # opening the jaw 20 degrees shows the dark mouth: a large change around the mouth
-    # (mean over the crop > 15 grey levels), the forehead stays within 1 level
+    # opening the jaw 20 degrees opens the mouth: a large change around it (mean over the crop
+    # > 15 grey levels), the forehead stays within 1 level
     assert mouth_diff > 15.0, mouth_diff
     assert forehead_diff < 1.0, forehead_diff
-    # and the open mouth is darker than the closed lips
-    assert _crop(img_open, mouth).mean() < _crop(img_closed, mouth).mean() - 15
+    scene.close()
+    # and the open mouth shows the upper incisors: around the edge of a central one, a 600x500
+    # front view has near-white pixels when the mouth is open and none when it is closed
+    big = FaceScene(models.face, rest, "single", (600, 500), "front", off_screen=True,
+                    anti_aliasing="none", overlay=False)
+    teeth = opened.bones_m["upper_teeth"]
+    tip = teeth[(teeth[:, 0] > 0.0015) & (teeth[:, 0] < 0.0035)]  # the middle of a central incisor
+    tip = tip[np.argsort(tip[:, 1])[: max(3, len(tip) // 20)]].mean(axis=0)  # its incisal edge
+    low, high = _pixel(big, tip - np.array([0.0, 0.0005, 0.0])), _pixel(big, tip + np.array([0.0, 0.002, 0.0]))
+    rows = slice(high[0], low[0] + 1)
+    cols = slice(low[1] - 2, low[1] + 3)
+    big.update(opened, FrameInfo(1.0, "commanded"))
+    crop_open = big.image()[rows, cols].astype(float)
+    big.update(closed, FrameInfo(0.0, "commanded"))
+    crop_closed = big.image()[rows, cols].astype(float)
+    big.close()
+    assert _teeth_pixels(crop_open) >= 3, crop_open
+    assert _teeth_pixels(crop_closed) == 0, crop_closed
+
+
+def _teeth_pixels(crop) -> int:
+    """Pixels bright and nearly grey (teeth), not the saturated reds of lips, tongue and skin."""
+    return int(np.sum((crop.min(axis=2) > 150) & (np.ptp(crop, axis=2) < 45)))
 
 
 def test_camera_presets_give_different_pictures(models, states):
@@ -161,3 +182,25 @@ def test_overlay_shows_time_pose_loop_rate_and_faults(states):
     assert "folded" not in text
     folded = overlay_text(FrameInfo(0.0, "commanded"), SkinState(pose, opened.skin_m, {}, "open", 7))
     assert "skin folded: 7 triangles turned over" in folded
+
+
+@pytest.mark.parametrize("size,layout", [((800, 600), "single"), ((600, 800), "single"), ((1280, 480), "both")])
+def test_every_camera_frames_the_whole_head(models, states, size, layout):
+    """Whatever the window's shape (the live window is 800x600), every point of the skin falls
+    inside the picture from every camera preset, and the head is not lost in it either: it
+    spans most of the picture's height or width."""
+    rest, closed, _ = states
+    scene = FaceScene(models.face, rest, layout, size, "front", off_screen=True,
+                      anti_aliasing="none", overlay=False)
+    width = size[0] // (2 if layout == "both" else 1)
+    for cam in CAMERAS:
+        scene.set_camera(cam)
+        rows, cols = [], []
+        for p in closed.skin_m[::7]:
+            r, c = _pixel(scene, p)
+            rows.append(r)
+            cols.append(c)
+        rows, cols = np.array(rows), np.array(cols)
+        assert rows.min() >= 0 and rows.max() < size[1] and cols.min() >= 0 and cols.max() < width, cam
+        assert max(np.ptp(rows) / size[1], np.ptp(cols) / width) > 0.75, cam
+    scene.close()

@@ -231,3 +231,24 @@ def test_auto_mode_leaves_the_chewing_mode_beyond_its_range():
     assert mode_for("chewing", "eat", 0.5) == "chewing"  # an explicit mode is obeyed
     with pytest.raises(ValueError, match="expected one of"):
         mode_for("sealed", "chew")
+
+
+def test_a_chew_is_shown_chewing_whatever_its_file_is_called(tmp_path):
+    """``animajaw trajectory chew --out munch.csv``: one chewing part over the whole file, so
+    ``render`` and ``view`` (auto mode) show it with the lips sealed; an eat in its own file
+    is an open part; a run of the chew records the part in its telemetry header."""
+    from animajaw.cli import main
+    from animajaw.render.skinstream import mode_for
+
+    for motion, name, expected in (("chew", "munch.csv", "chewing"), ("eat", "chew.csv", "open")):
+        out = tmp_path / name
+        assert main(["trajectory", motion, "--out", str(out)]) == 0
+        track = load_track(out)
+        assert [p.kind for p in track.parts] == [motion]
+        mid = len(track.t_s) // 3
+        assert mode_for("auto", track.kind_at(float(track.t_s[mid])), 0.1) == expected
+    telemetry = tmp_path / "run.jsonl"
+    assert main(["run", "--rig", "hinge-xm430", "--motion", "chew", "--virtual", "--virtual-time",
+                 "--telemetry", str(telemetry), "--param", "cycles=1"]) == 0
+    track = load_track(telemetry)
+    assert [p.kind for p in track.parts] == ["chew"]

@@ -91,7 +91,8 @@ def test_bench_skin_prints_every_solver_checked_against_the_reference(bend):
     import subprocess
     import sys
 
-    proc = subprocess.run([sys.executable, "-m", "animajaw", "bench", "skin", "--sizes", "400", "--frames", "4",
+    proc = subprocess.run([sys.executable, "-m", "animajaw", "bench", "skin", "--face", "procedural",
+                           "--sizes", "400", "--frames", "4",
                            "--solvers", "newton,live,rk4", "--explicit-frames", "1", "--cap-s", "20",
                            "--bend-modulus", bend], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
@@ -106,3 +107,19 @@ def test_bench_skin_prints_every_solver_checked_against_the_reference(bend):
     assert re.search(rf"ratio rk4 / newton .* wall {number}x", out)
     assert re.search(r"live: jaw stopped at frame \d+; at rest", out)
     assert ("bending modulus" in out) == (bend != "0")
+
+
+def test_simulate_runs_the_procedural_head_on_request(tmp_path, capsys):
+    """``--face procedural`` is the procedural head at ``--nodes``; without --face the default
+    (MakeHuman) head at the refinement level nearest --nodes."""
+    from animajaw.cli import main
+
+    out = tmp_path / "p.npz"
+    assert main(["simulate", "chewing", "--face", "procedural", "--nodes", "900", "--frames", "2",
+                 "--out", str(out)]) == 0
+    with np.load(out) as z:
+        n_procedural = z["positions_m"].shape[1] // 2
+    assert abs(n_procedural - 900) < 100
+    assert main(["simulate", "chewing", "--nodes", "5000", "--frames", "2", "--out", str(out)]) == 0
+    with np.load(out) as z:
+        assert z["positions_m"].shape[1] // 2 == 3838

@@ -1,5 +1,7 @@
 """Skin physics against independent computations: finite differences of the energy, a one-spring
-analytic case, RK4 against Newton, symmetry, connectivity, the closed mouth, swallowing."""
+analytic case, RK4 against Newton, symmetry, the closed mouth, swallowing, on the procedural head
+(small and quick to build); the default head's own checks over the pose envelope are in
+test_head_skin.py."""
 
 from __future__ import annotations
 
@@ -9,14 +11,13 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from animajaw.kinematics.envelope import PHYSIOLOGICAL
 from animajaw.kinematics.pose import JawPose
 from animajaw.motions.chewing import chew
 from animajaw.motions.eating import swallow
 from animajaw.skin import regions as R
 from animajaw.skin.energy import SpringSystem
 from animajaw.skin.face import Face, triangle_normals
-from animajaw.skin.model import CHEWING_MAX_HINGE_RAD, SkinModel
+from animajaw.skin.model import SkinModel
 from animajaw.skin.params import SkinParams
 from animajaw.skin.simulator import SkinSimulator
 from animajaw.skin.solver_newton import NewtonSolver
@@ -28,7 +29,7 @@ TOL_N = 1e-5
 
 @pytest.fixture(scope="module")
 def face():
-    return Face.default(900)
+    return Face.procedural(900)
 
 
 @pytest.fixture(scope="module")
@@ -54,7 +55,7 @@ def bending(opening):
 @pytest.fixture(scope="module")
 def springs_only():
     """The paper's spring set alone (no bending term)."""
-    return SkinModel(Face.default(900, params=SkinParams(bend_modulus_n_m=0.0)), "open")
+    return SkinModel(Face.procedural(900, params=SkinParams(bend_modulus_n_m=0.0)), "open")
 
 
 def _perturbed(model, seed=0):
@@ -203,109 +204,13 @@ def test_symmetric_pose_gives_a_mirror_symmetric_face(opening):
     assert np.abs(x - rest).max() > 5e-3  # and it did move
 
 
-#: Stated bounds on skin-skin spring length / initial length over the pose envelope, at every
-#: resolution from 900 to 20k nodes. Open mode: the mouth corners stretch to 2.1x (900 nodes),
-#: 2.5x (5k) and 2.6x (20k) at 37 degrees of hinge (measured). Chewing mode keeps the lips
-#: sealed (rigid lips, the lower one turned about the mouth line), so it is tested to
-#: CHEWING_MAX_HINGE_RAD (18 degrees; a closed-mouth chew gapes about 10): the skin between the
-#: lower lip and the dropped chin stretches to 1.6x (5k) and 1.75x (20k) there (measured).
-MAX_STRETCH = {"open": 2.8, "chewing": 2.0}
-
-
-def _no_inverted_triangles(model, rest, x):
-    t = model.face.triangles
-    n0 = triangle_normals(rest[: model.n_skin], t)
-    n1 = triangle_normals(x[: model.n_skin], t)
-    return np.einsum("ij,ij->i", n0, n1).min() > 0
-
-
-def envelope_extremes(h_max=None):
-    """The pose envelope's extremes (animajaw.kinematics.envelope.PHYSIOLOGICAL), up to hinge
-    ``h_max`` (default: the envelope's own): the widest opening at both ends of its coupled
-    forward translation, full protrusion, the lateral extremes at half the opening, and the
-    widest opening with the full lateral shift allowed there (each with the translation in the
-    middle of its band)."""
-    env, g = PHYSIOLOGICAL, PHYSIOLOGICAL.geometry
-    h_max = env.hinge_rad[1] if h_max is None else min(h_max, env.hinge_rad[1])
-
-    def on_path(hinge, s_m, lateral_m=0.0):
-        t = s_m * g.path_direction
-        return JawPose(hinge, (lateral_m, float(t[1]), float(t[2])))
-
-    lo, hi = env.path_bounds(h_max)
-    half = 0.5 * h_max
-    mid = float(np.mean(env.path_bounds(half)))
-    mid_max = float(np.mean(env.path_bounds(h_max)))
-    return {
-        "widest-retruded": on_path(h_max, float(lo)),
-        "widest-protruded": on_path(h_max, float(hi)),
-        "protruded-closed": on_path(0.0, float(env.path_bounds(0.0)[1])),
-        "lateral-left": on_path(half, mid, float(env.lateral_bounds(half)[1])),
-        "lateral-right": on_path(half, mid, float(env.lateral_bounds(half)[0])),
-        "widest-left": on_path(h_max, mid_max, float(env.lateral_bounds(h_max)[1])),
-        "widest-right": on_path(h_max, mid_max, float(env.lateral_bounds(h_max)[0])),
-    }
-
-
-EXTREMES = {"open": envelope_extremes(), "chewing": envelope_extremes(CHEWING_MAX_HINGE_RAD)}
-
-
-@pytest.fixture(scope="module")
-def faces(face):
-    return {900: face, 5000: Face.default(5000)}
-
-
-@pytest.mark.parametrize("n_nodes", [900, 5000])
-@pytest.mark.parametrize("mode", ["open", "chewing"])
-@pytest.mark.parametrize("name", list(EXTREMES["open"]))
-def test_skin_stays_connected_over_the_envelope(faces, n_nodes, mode, name):
-    """From rest to each extreme of the envelope in small steps (half a degree of hinge or
-    0.25 mm of translation each): every frame converges, no skin spring beyond the stated
-    stretch, no triangle turned over. At 900 and 5k nodes here, the finest face below."""
-    _walk_to_extreme(SkinModel(faces[n_nodes], mode), mode, name)
-
-
-@pytest.fixture(scope="module")
-def fine_face():
-    return Face.default(20000)
-
-
-@pytest.mark.parametrize("mode", ["open", "chewing"])
-def test_a_fine_face_stays_connected_at_the_hardest_extreme(fine_face, mode):
-    """The same walk at 20k nodes, to the extreme that stretches the skin most in each mode
-    (widest opening at full protrusion). Before the bending term, the inner layer's smoothed
-    offset and the lips' weights, this face folded from 20 degrees (open) and 11 (chewing)."""
-    _walk_to_extreme(SkinModel(fine_face, mode), mode, "widest-protruded")
-
-
-def _walk_to_extreme(model, mode, name):
-    target = EXTREMES[mode][name]
-    assert PHYSIOLOGICAL.contains(target, tol=1e-9)
-    if mode == "open" and name.startswith("widest"):
-        assert target.hinge_rad == PHYSIOLOGICAL.hinge_rad[1]
-    sim = SkinSimulator(model, "newton", tol_n=TOL_N)
-    steps = int(max(np.ceil(np.rad2deg(target.hinge_rad) / 0.5),
-                    np.ceil(np.abs(target.translation_m).max() / 2.5e-4)))
-    worst = 0.0
-    for s in range(1, steps + 1):
-        f = s / steps
-        pose = JawPose(f * target.hinge_rad, tuple(f * np.array(target.translation_m)))
-        frame = sim.step(pose)
-        d = frame.diagnostics
-        assert d.converged, (s, d)
-        worst = max(worst, d.max_stretch)
-        assert d.max_stretch < MAX_STRETCH[mode], (s, d)
-        assert _no_inverted_triangles(model, sim.rest_m, frame.positions_m), (s, d)
-    assert worst > 1.05  # the skin was really strained
-
-
 def test_folds_are_counted_in_the_diagnostics():
     """A skin made to fold (no pre-tension, a short jaw blend: it buckles at wide opening)
     reports its turned-over triangles, as many as an independent count of normals turned
     more than 90 degrees from the rest state; the connected skin before it reports none."""
     from animajaw.skin.params import SkinParams
 
-    model = SkinModel(Face.default(900, params=SkinParams(pretension_ratio=1.0, jaw_blend_radius_m=0.02)),
+    model = SkinModel(Face.procedural(900, params=SkinParams(pretension_ratio=1.0, jaw_blend_radius_m=0.02)),
                       "open")
     sim = SkinSimulator(model, "newton", tol_n=TOL_N)
     tri = model.face.triangles
@@ -318,27 +223,6 @@ def test_folds_are_counted_in_the_diagnostics():
         assert frame.diagnostics.folded == independent
         counts.append(independent)
     assert counts[0] == 0 and max(counts) > 0
-
-
-def test_bending_keeps_a_fine_face_from_folding_at_wide_opening():
-    """At 10k nodes the springs alone fold before the widest opening (the finer the mesh the
-    weaker each node's anchors against grid-scale wrinkles); the default bending term keeps it
-    connected to the end, every frame converged."""
-    target = EXTREMES["open"]["widest-retruded"]
-    steps = 37
-    first_fold = {}
-    for modulus in (0.0, BEND_N_M):
-        model = SkinModel(Face.default(10000, params=SkinParams(bend_modulus_n_m=modulus)), "open")
-        sim = SkinSimulator(model, "newton", tol_n=TOL_N)
-        first_fold[modulus] = None
-        for k in range(1, steps + 1):
-            f = k / steps
-            d = sim.step(JawPose(f * target.hinge_rad, tuple(f * np.array(target.translation_m)))).diagnostics
-            assert d.converged, (modulus, k, d)
-            if d.folded:
-                first_fold[modulus] = k
-                break
-    assert first_fold[0.0] is not None and first_fold[BEND_N_M] is None
 
 
 def test_closed_mouth_stays_closed_at_rest(opening):
@@ -411,91 +295,3 @@ def test_kinetic_energy_criterion_stops_near_rest():
     assert info.converged and info.iterations > 5
     assert 0.5 * 0.01 * float(np.sum(v * v)) < 1e-14
     assert abs(x[0, 0] - 0.02) < 1e-4
-
-
-def test_chewing_lips_carry_their_own_anchors(chewing):
-    """Chewing mode: a rigid lip's anchors move with it (the upper lip's stay with the skull,
-    the lower lip's turn with the sealed lower lip), so no lip node pulls against its own
-    anchor; the chin's anchors still go with the jaw, and the blend between is continuous."""
-    from animajaw.kinematics.pose import apply_transform
-
-    f, n = chewing.face, chewing.n_skin
-    pose = JawPose(np.deg2rad(15.0), (0.002, -0.001, 0.002))
-    x = chewing.kinematic_positions(pose)
-    upper, lower = f.labels == R.UPPER_LIP, f.labels == R.LOWER_LIP
-    assert np.abs(x[n:][upper] - f.anchors_m[upper]).max() < 1e-12
-    lip = apply_transform(chewing.lower_lip_transform(pose), f.anchors_m)
-    assert np.abs(x[n:][lower] - lip[lower]).max() < 1e-12
-    # skin node minus its anchor: the same offset as generated, for every lip node
-    off = x[:n] - x[n:]
-    rest_off = f.points_m - f.anchors_m
-    assert np.abs(np.linalg.norm(off[upper | lower], axis=1) - np.linalg.norm(rest_off[upper | lower], axis=1)).max() < 1e-9
-    # beyond the blend from the lips (under the chin and along the jaw line) the anchors follow
-    # the jaw's field alone
-    from animajaw.skin.model import CHEWING_LIP_BLEND_M, blended_jaw_motion
-    lips = f.anchors_m[upper | lower]
-    far = cKDTree(lips).query(f.anchors_m)[0] > CHEWING_LIP_BLEND_M
-    chin = np.flatnonzero(far & (f.labels == R.LOWER_FACE))
-    assert chin.size
-    jaw = blended_jaw_motion(pose, f.pivot_m, f.anchors_m, f.jaw_weight)
-    assert np.abs(x[n:][chin] - jaw[chin]).max() < 1e-12
-    # the inner layer stays in one piece: no anchor edge stretched past 2.5x (2.0x measured,
-    # between the sealed lower lip and the dropping chin)
-    e = f.edges
-    now = np.linalg.norm(x[n:][e[:, 0]] - x[n:][e[:, 1]], axis=1)
-    rest = np.linalg.norm(f.anchors_m[e[:, 0]] - f.anchors_m[e[:, 1]], axis=1)
-    assert (now / rest).max() < 2.5
-
-
-def test_the_jaw_bones_stay_under_the_skin_at_wide_opening(faces):
-    """Open mode, 5k nodes, out to the widest opening: no point of the mandible or the lower
-    teeth comes out through the skin by more than 1 mm (signed distance to the skin surface,
-    pyvista's implicit distance). With the chin's tissue carried at 0.72 of the jaw's motion the
-    mandible came out under the chin by 6.8 mm at 35 degrees (measured)."""
-    pv = pytest.importorskip("pyvista")
-    model = SkinModel(faces[5000], "open")
-    n = model.n_skin
-    target = EXTREMES["open"]["widest-retruded"]
-    sim = SkinSimulator(model, "newton", tol_n=TOL_N)
-    cells = np.column_stack([np.full(len(model.face.triangles), 3), model.face.triangles]).ravel()
-    steps = 74
-    worst = -1.0
-    for k in range(1, steps + 1):
-        f = k / steps
-        pose = JawPose(f * target.hinge_rad, tuple(f * np.array(target.translation_m)))
-        frame = sim.step(pose)
-        if k % 8 and k != steps:
-            continue
-        skin = pv.PolyData(frame.positions_m[:n], cells)
-        bones = model.bone_positions(pose)
-        for name in ("mandible", "lower_teeth"):
-            d = pv.PolyData(bones[name]).compute_implicit_distance(skin)["implicit_distance"]
-            worst = max(worst, float(d.max()))
-    assert worst < 1e-3, worst
-    # and the sign is the right way round: the bones lie inside, a few millimetres deep at rest
-    skin = pv.PolyData(sim.rest_m[:n], cells)
-    rest = pv.PolyData(model.bone_positions(JawPose())["mandible"]).compute_implicit_distance(skin)
-    assert rest["implicit_distance"].max() < -1e-3
-
-
-def test_bending_turns_each_anchor_as_the_pose_moves_it(chewing):
-    """The bending targets use each anchor's own turn: in chewing mode the upper lip's are not
-    turned, the sealed lower lip's by its share of the hinge, the jaw-carried tissue beyond
-    the lips' blend by its jaw weight times the hinge."""
-    from animajaw.kinematics.pose import hinge_rotation
-    from animajaw.skin.model import CHEWING_LIP_BLEND_M, SEALED_LIP_TURN
-
-    f, n = chewing.face, chewing.n_skin
-    bend = chewing.system.bending
-    pose = JawPose(np.deg2rad(15.0))
-    target = bend.targets(chewing.kinematic_positions(pose)[n:])
-    rest = bend.area[:, None] * bend.target_rest
-    upper, lower = f.labels == R.UPPER_LIP, f.labels == R.LOWER_LIP
-    assert np.abs(target[upper] - rest[upper]).max() < 1e-15
-    turned = rest[lower] @ hinge_rotation(SEALED_LIP_TURN * pose.hinge_rad).T
-    assert np.abs(target[lower] - turned).max() < 1e-15
-    far = cKDTree(f.anchors_m[upper | lower]).query(f.anchors_m)[0] > CHEWING_LIP_BLEND_M
-    i = np.flatnonzero(far & (f.labels == R.LOWER_FACE))[0]
-    own = hinge_rotation(f.jaw_weight[i] * pose.hinge_rad) @ rest[i]
-    assert np.abs(target[i] - own).max() < 1e-15
-    assert np.abs(target[lower] - rest[lower]).max() > 1e-12  # they did turn

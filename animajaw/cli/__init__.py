@@ -34,6 +34,7 @@ COMMAND_MODULES = [
     "render",
     "view",
     "bake",
+    "face",
 ]
 
 

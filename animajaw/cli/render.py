@@ -68,9 +68,10 @@ def check_render_memory(nodes: int, size_px, source: str, what: str) -> None:
     source and mode, and the picture's buffers."""
     from animajaw.memory import require_memory
     from animajaw.skin.limits import estimate_bytes
+    from animajaw.skin.mesh_io import default_nodes
 
     streams = 2 if source == "both" else 1
-    need = estimate_bytes(nodes, simulators=2 * streams) + size_px[0] * size_px[1] * BYTES_PER_PIXEL
+    need = estimate_bytes(default_nodes(nodes), simulators=2 * streams) + size_px[0] * size_px[1] * BYTES_PER_PIXEL
     require_memory(need, what)
 
 

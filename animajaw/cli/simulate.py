@@ -24,6 +24,9 @@ FRAMES = Range(1, 1_000_000, integer=True)
 MOTIONS = ("chewing", "swallowing")
 
 
+PROCEDURAL = "procedural"  # --face: the procedural head instead of a mesh file
+
+
 def register(sub) -> None:
     from animajaw.skin.simulator import SOLVERS
 
@@ -38,7 +41,8 @@ def register(sub) -> None:
                    help="the bake file (animajaw bake) for --solver baked")
     p.add_argument("--nodes", type=integer(SKIN_NODES), default=5000,
                    help=f"skin nodes of the default head (default 5000, {SKIN_NODES.expected()})")
-    p.add_argument("--face", help="your face mesh (OBJ/PLY/STL/VTK) instead of the default head")
+    p.add_argument("--face", help="your face mesh (OBJ/PLY/STL/VTK) instead of the default head "
+                   "(MakeHuman's), or 'procedural' for the procedural head at --nodes")
     p.add_argument("--regions", help="sidecar region file for --face (JSON or CSV)")
     p.add_argument("--mode", choices=("auto", *SkinMode), default="auto",
                    help="chewing: lips rigid (kinematic); auto: chewing for chewing motions")
@@ -100,7 +104,8 @@ def run(args) -> int:
     from animajaw.skin.results_io import save_npz, save_vtu_series
     from animajaw.skin.simulator import SkinSimulator
 
-    inputs = [args.face, args.regions, args.bake]
+    procedural = args.face == PROCEDURAL
+    inputs = [None if procedural else args.face, args.regions, args.bake]
     inputs += [args.trajectory] if Path(args.trajectory).exists() else []
     inputs += motion_files(args.trajectory) if Path(args.trajectory).exists() else []
     check_output(args.out, inputs=inputs)
@@ -114,7 +119,7 @@ def run(args) -> int:
             from animajaw.errors import OptionError
 
             raise OptionError("--vtu-dir", args.vtu_dir, "a folder other than --out")
-    if args.regions and not args.face:
+    if args.regions and (not args.face or procedural):
         from animajaw.errors import OptionError
 
         raise OptionError("--regions", args.regions, "--face as well (the regions of your mesh)")
@@ -127,9 +132,12 @@ def run(args) -> int:
     n_frames = int(np.floor(traj.duration_s * args.rate + 1e-9)) + 1
     if args.frames:
         n_frames = min(n_frames, args.frames)
-    if not args.face:
-        require_memory(skin_limits.estimate_bytes(args.nodes, frames_kept=n_frames),
-                       f"--nodes {args.nodes} over {n_frames} frames")
+    if not args.face or procedural:
+        from animajaw.skin.mesh_io import default_nodes
+
+        nodes = args.nodes if procedural else default_nodes(args.nodes)
+        require_memory(skin_limits.estimate_bytes(nodes, frames_kept=n_frames),
+                       f"--nodes {args.nodes} ({nodes} nodes) over {n_frames} frames")
     t = traj.t_s[0] + np.arange(n_frames) / args.rate
     rows = np.column_stack([np.interp(t, traj.t_s, c) for c in traj.values.T])  # = pose_at(t)
     bad = skin_limits.pose_problem(rows)
@@ -141,16 +149,19 @@ def run(args) -> int:
 
     poses = [JawPose.from_array(r) for r in rows]
     mode = args.mode
-    if mode == "auto":  # the chew motion (its name in the trajectory's meta) in the chewing mode
+    if mode == "auto":  # a chew (every part of it a chew, whatever its name) in the chewing mode
         from animajaw.motions.shapes import MotionName
 
-        mode = SkinMode.CHEWING if traj.meta.get("motion") == MotionName.CHEW else SkinMode.OPEN
+        kinds = {part[3] for part in traj.parts()}
+        mode = SkinMode.CHEWING if kinds == {MotionName.CHEW} else SkinMode.OPEN
     from animajaw.skin.params import SkinParams
 
     if args.bend_modulus is None:
         args.bend_modulus = SkinParams().bend_modulus_n_m
     params = SkinParams(bend_modulus_n_m=args.bend_modulus)
-    if args.face:
+    if procedural:
+        face = Face.procedural(args.nodes, params=params)
+    elif args.face:
         from animajaw.skin.mesh_io import load_face
 
         face = load_face(args.face, args.regions, params=params)

@@ -269,7 +269,7 @@ class RigSession:
         return Header(
             rig=self.rig.name, rate_hz=self.options.rate_hz, stop_policy=self.options.stop_policy,
             motion=str(meta.get("name", meta.get("motion", "trajectory"))),
-            parts=tuple(part_tuple(p) for p in meta.get("parts", ())),
+            parts=tuple(part_tuple(p) for p in trajectory.parts()),
             servos=tuple(ServoEntry(j.servo.servo_id, j.servo.profile.key, j.name, j.drives)
                          for j in self.rig.joints),
             port=self.bus.port.getPortName(), baud=self.bus.baud_bps, virtual=virtual,

@@ -55,6 +55,19 @@ class Trajectory:
     def duration_s(self) -> float:
         return float(self.t_s[-1] - self.t_s[0])
 
+    def parts(self) -> tuple:
+        """The motion's parts as (name, start_s, end_s, kind) entries, as ``meta["parts"]``
+        lists them (a sequence, a scene); a single motion of a known kind (``meta["kind"]``)
+        is one part over the whole trajectory, so whatever shows it (the render's skin mode)
+        knows what it is, whatever its file is called."""
+        meta = self.meta or {}
+        if meta.get("parts"):
+            return tuple(meta["parts"])
+        if meta.get("kind"):
+            name = str(meta.get("motion", meta["kind"]))
+            return ((name, float(self.t_s[0]), float(self.t_s[-1]), str(meta["kind"])),)
+        return ()
+
     def pose(self, i: int) -> JawPose:
         """The i-th sample as a JawPose."""
         return JawPose(self.hinge_rad[i], tuple(self.translation_m[i]), tuple(self.throat_m[i]))

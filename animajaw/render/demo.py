@@ -50,6 +50,11 @@ def contact_sheet(images: list[np.ndarray], labels: list[str], columns: int = 3)
     return np.asarray(sheet)
 
 
+#: the camera each key frame of the contact sheet is seen from: the open mouth from the front,
+#: the chew's sideways swing three-quarter, the Adam's apple's rise in profile
+SHEET_CAMERAS = {"mouth open": "front", "mid-chew": "three-quarter", "swallowing": "profile"}
+
+
 def _frame_labels(frames: PoseTrack, source: str) -> dict[int, str]:
     """{movie frame index: label} of the key frames, chosen among the movie's frames."""
     out = {}
@@ -113,7 +118,7 @@ def demo_pictures(telemetry_path, out_dir, *, source: str = "readback", nodes: i
         for i in steps:
             image = renderer.image(i)
             if i in wanted:
-                captured[i] = image
+                captured[i] = _sheet_image(renderer, i, wanted[i])
             try:
                 writer.append(image)
             except Exception as exc:  # ffmpeg died mid-way: start over as a GIF
@@ -134,6 +139,16 @@ def demo_pictures(telemetry_path, out_dir, *, source: str = "readback", nodes: i
     return {"movie": movie, "contact_sheet": sheet, "solvers": dict(renderer.solvers)}
 
 
+def _sheet_image(renderer: TrackRenderer, i: int, label: str) -> np.ndarray:
+    """Frame ``i`` for the contact sheet, seen from its key frame's camera (``SHEET_CAMERAS``)."""
+    camera = renderer.scene.camera
+    renderer.scene.set_camera(SHEET_CAMERAS.get(label.split("   ")[0], camera))
+    try:
+        return renderer.image(i)
+    finally:
+        renderer.scene.set_camera(camera)
+
+
 def _write_sheet(path: Path, images, labels) -> None:
     import imageio.v2 as iio
 
@@ -152,7 +167,7 @@ def _gif_fallback(frames, opt, out_dir: Path, wanted, models=None) -> dict:
         for i in range(len(frames)):
             image = renderer.image(i)
             if i in wanted:
-                captured[i] = image
+                captured[i] = _sheet_image(renderer, i, wanted[i])
             writer.append(image)
         writer.close()
     except BaseException:

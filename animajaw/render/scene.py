@@ -7,8 +7,11 @@ recomputed per frame), the upper and lower teeth and the jaw bones, and a text o
 ``update`` only writes new coordinates (and normals, scalars, text) into the existing VTK
 arrays: no actor is created after construction.
 
-Camera presets look at the head frame's face (origin mid-condyles, +x subject's left, +y up,
-+z forward): "front" from +z, "profile" from the subject's right (-x), "three-quarter" between.
+Camera presets look at the head (origin mid-condyles, +x subject's left, +y up, +z forward)
+from a distance that frames the whole skin: "front" from +z, "profile" from the subject's right
+(-x), "three-quarter" between. The rigid parts are drawn by their material (``PART_STYLE``):
+teeth, gums, tongue, the mouth's lining, eyes with their irises, and the jaw bones, which show
+only in x-ray (a translucent skin).
 """
 
 from __future__ import annotations
@@ -17,31 +20,41 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from animajaw.kinematics.pose import hinge_rotation
 from animajaw.render import backend
 from animajaw.render.skinstream import SkinState
 
-SKIN_RGB = (0.89, 0.68, 0.57)
-LIP_RGB = (0.78, 0.47, 0.45)
-TEETH_RGB = (0.96, 0.94, 0.86)
+SKIN_RGB = (0.87, 0.66, 0.55)
+LIP_RGB = (0.74, 0.42, 0.42)
+TEETH_RGB = (0.95, 0.93, 0.85)
 BONE_RGB = (0.86, 0.81, 0.70)
+#: how each material of a rigid part is drawn: colour (None: the part's own per-point colours)
+#: and VTK's lighting coefficients; "xray": drawn only when the skin is translucent (True) or
+#: only when it is solid (False, the mouth's lining: it would hide the bones it covers)
+PART_STYLE = {
+    "tooth": dict(color=TEETH_RGB, ambient=0.25, diffuse=0.75, specular=0.45, specular_power=40.0),
+    "gum": dict(color=(0.80, 0.45, 0.47), ambient=0.25, diffuse=0.75, specular=0.25, specular_power=20.0),
+    "tongue": dict(color=(0.78, 0.40, 0.42), ambient=0.25, diffuse=0.75, specular=0.35, specular_power=25.0),
+    "lining": dict(color=(0.52, 0.20, 0.22), ambient=0.30, diffuse=0.65, specular=0.15, specular_power=15.0,
+                   xray=False),
+    "eye": dict(color=None, ambient=0.25, diffuse=0.75, specular=0.7, specular_power=60.0),
+    "bone": dict(color=BONE_RGB, ambient=0.2, diffuse=0.8, specular=0.3, specular_power=30.0, xray=True),
+}
 BACKGROUND_TOP = (0.36, 0.40, 0.47)
 BACKGROUND_BOTTOM = (0.10, 0.11, 0.14)
 ERROR_RGB = [SKIN_RGB, (0.95, 0.62, 0.25), (0.85, 0.10, 0.10)]
-FOCUS_M = np.array([0.0, -0.032, 0.055])  # centre of the face, head frame
 CAMERA_DIRECTIONS = {
     "front": (0.0, 0.0, 1.0),
     "profile": (-1.0, 0.0, 0.0),
     "three-quarter": (-0.62, 0.12, 0.78),
 }
 CAMERAS = tuple(CAMERA_DIRECTIONS)
-CAMERA_DISTANCE_M = 0.54
+VIEW_ANGLE_DEG = 30.0
+#: the skin's bounding sphere fills this fraction of the view's height
+FRAME_FILL = 0.9
 MOUTH_RGB = (0.20, 0.06, 0.07)
 LINING_RADIUS_M = 0.12  # around the mouth centre: what can be seen through an open mouth
 LINING_DEPTH_M = 0.0005
-# a dark cavity behind the teeth (skull-fixed, inside the head): seen through an open mouth
-# instead of the background
-MOUTH_CAVITY_CENTRE_M = (0.0, -0.047, 0.030)
-MOUTH_CAVITY_RADII_M = (0.038, 0.026, 0.030)
 ANTI_ALIASING = ("msaa", "fxaa", "ssaa", "none")
 
 
@@ -176,31 +189,37 @@ class _View:
             self.actor = plotter.add_mesh(self.skin, scalars="rgb", rgb=True, **material)
         self._add_lining(plotter, pv, face, rest, opacity)
         self.bones = {}
-        self.cavity_actor = None
-        for bone in face.bones if show_bones else ():
-            mesh = pv.PolyData(rest.bones_m[bone.name].copy(), _faces(bone.triangles))
-            colour = TEETH_RGB if "teeth" in bone.name else BONE_RGB
-            plotter.add_mesh(mesh, color=colour, ambient=0.2, diffuse=0.8, specular=0.3,
-                             specular_power=30.0)
-            self.bones[bone.name] = mesh
-        if show_bones:
-            cavity = pv.ParametricEllipsoid(*MOUTH_CAVITY_RADII_M, u_res=24, v_res=16, w_res=8)
-            cavity.translate(MOUTH_CAVITY_CENTRE_M, inplace=True)
-            self.cavity_actor = plotter.add_mesh(cavity, color=MOUTH_RGB, ambient=0.3,
-                                                 diffuse=0.6, specular=0.0)
+        self.part_actors = []  # (actor, shown in x-ray: True only then, False never, None always)
+        self._normals = {}
+        for part in face.bones:
+            style = dict(PART_STYLE[part.material])
+            xray = style.pop("xray", None)
+            if xray and not show_bones:
+                continue
+            points = rest.bones_m[part.name]
+            mesh = pv.PolyData(points.copy(), _faces(part.triangles))
+            mesh.point_data["Normals"] = vertex_normals(points, part.triangles)
+            mesh.point_data.active_normals_name = "Normals"
+            colour = style.pop("color")
+            if colour is None:
+                mesh.point_data["rgb"] = part.rgb
+                actor = plotter.add_mesh(mesh, scalars="rgb", rgb=True, interpolation="gouraud",
+                                         show_scalar_bar=False, **style)
+            else:
+                actor = plotter.add_mesh(mesh, color=colour, interpolation="gouraud", **style)
+            self.part_actors.append((actor, xray))
+            self.bones[part.name] = mesh
+            if part.carrier == "jaw":  # the skull's parts never move: written once
+                self._normals[part.name] = np.asarray(mesh.point_data["Normals"]).copy()
         self.text = _TextOverlay(plotter, pv)
 
     @staticmethod
     def _skin_colours(face) -> np.ndarray:
-        """(n, 3) uint8: skin tone, the lips a little redder (blended over one ring)."""
+        """(n, 3) uint8: skin tone, the lips (their regions) redder; the border is blended over
+        the one ring of triangles that crosses it."""
         from animajaw.skin import regions as R
 
-        lip = np.isin(face.labels, (R.UPPER_LIP, R.LOWER_LIP)).astype(float)
-        e = face.edges
-        ring = np.zeros_like(lip)
-        np.maximum.at(ring, e[:, 0], lip[e[:, 1]])
-        np.maximum.at(ring, e[:, 1], lip[e[:, 0]])
-        w = np.maximum(lip, 0.5 * ring)[:, None]
+        w = np.isin(face.labels, (R.UPPER_LIP, R.LOWER_LIP)).astype(float)[:, None]
         rgb = (1 - w) * np.array(SKIN_RGB) + w * np.array(LIP_RGB)
         return np.round(255 * rgb).astype(np.uint8)
 
@@ -226,13 +245,13 @@ class _View:
         return skin_m[idx] - LINING_DEPTH_M * np.asarray(normals)[idx]
 
     def set_opacity(self, opacity: float) -> None:
-        """Skin opacity; below 1 ("x-ray") the mouth's dark lining and cavity are hidden (they
-        would hide the bones they cover)."""
+        """Skin opacity; below 1 ("x-ray") the jaw bones show and the mouth's dark lining is
+        hidden (it would hide the bones it covers)."""
         self.actor.prop.opacity = opacity
         solid = opacity >= 1.0
         self.lining_actor.SetVisibility(solid)
-        if self.cavity_actor is not None:
-            self.cavity_actor.SetVisibility(solid)
+        for actor, xray in self.part_actors:
+            actor.SetVisibility(xray is None or xray != solid)
 
     def update(self, state: SkinState, text: str, distance_mm: np.ndarray | None = None) -> None:
         self.skin.points[:] = state.skin_m
@@ -246,9 +265,13 @@ class _View:
         self.lining.GetPoints().Modified()
         if self.coloured:
             self.skin.GetPointData().GetArray("distance_mm").Modified()
-        for name, mesh in self.bones.items():
+        turn = hinge_rotation(state.pose.hinge_rad)  # the jaw's parts' normals turn with it
+        for name, rest_normals in self._normals.items():
+            mesh = self.bones[name]
             mesh.points[:] = state.bones_m[name]
             mesh.GetPoints().Modified()
+            mesh.point_data["Normals"][:] = rest_normals @ turn.T
+            mesh.GetPointData().GetNormals().Modified()
         self.text.set(text)
 
 
@@ -294,6 +317,9 @@ class FaceScene:
         self.set_opacity(skin_opacity)
         if layout == "both":
             self.plotter.link_views()
+        self._frame_points = np.asarray(rest.skin_m)
+        lo, hi = self._frame_points.min(axis=0), self._frame_points.max(axis=0)
+        self.focus_m = 0.5 * (lo + hi)
         self.camera = camera
         self.set_camera(camera)
         self._shown = False
@@ -311,14 +337,29 @@ class FaceScene:
         d = np.asarray(CAMERA_DIRECTIONS[name], dtype=float)
         d /= np.linalg.norm(d)
         aspect = self.size[0] / self.size[1] / len(self.views)
-        distance = CAMERA_DISTANCE_M * max(1.0, 1.0 / aspect)
-        position = FOCUS_M + distance * d
+        distance = self._framing_distance(d, aspect)
+        position = self.focus_m + distance * d
         for col in range(len(self.views)):
             self.plotter.subplot(0, col)
-            self.plotter.camera_position = [tuple(position), tuple(FOCUS_M), (0.0, 1.0, 0.0)]
-            self.plotter.camera.view_angle = 30.0
+            self.plotter.camera_position = [tuple(position), tuple(self.focus_m), (0.0, 1.0, 0.0)]
+            self.plotter.camera.view_angle = VIEW_ANGLE_DEG
             self.plotter.reset_camera_clipping_range()
         self.camera = name
+
+    def _framing_distance(self, d: np.ndarray, aspect: float) -> float:
+        """How far from the focus along ``d`` the camera must be for the whole skin to fill
+        FRAME_FILL of the view: each point's offset across the view over its distance from the
+        camera (perspective), against the view angle's half-height (and half-width)."""
+        up = np.array([0.0, 1.0, 0.0])
+        right = np.cross(up, d)
+        right /= np.linalg.norm(right)
+        up = np.cross(d, right)
+        rel = self._frame_points - self.focus_m
+        across = np.maximum(np.abs(rel @ up), np.abs(rel @ right) / aspect)
+        along = rel @ d  # towards the camera
+        half = FRAME_FILL * np.tan(np.deg2rad(0.5 * VIEW_ANGLE_DEG))
+        # the point at (across, along) fits when distance - along >= across / half
+        return float(np.max(along + across / half))
 
     def update(self, state: SkinState, info: FrameInfo, readback: SkinState | None = None,
                readback_info: FrameInfo | None = None) -> None:

@@ -220,7 +220,7 @@ def track_from_trajectory(traj, path="") -> PoseTrack:
     n = len(t_s)
     return PoseTrack(t_s=t_s, commanded=cmd, readback=None, loop_hz=np.full(n, np.nan),
                      fault_count=np.zeros(n, dtype=int), faults=("",) * n,
-                     parts=_parts((traj.meta or {}).get("parts")), path=str(path),
+                     parts=_parts(traj.parts()), path=str(path),
                      kind="trajectory", rate_hz=float((traj.meta or {}).get("rate_hz", np.nan)),
                      audio=audio_of(traj.meta or {}))
 

@@ -7,7 +7,7 @@ Pure numerics (numpy/scipy): no file, clock or drawing library here, except the 
 Typical use (the renderer and the controller)::
 
     from animajaw.skin import Face, SkinModel, SkinSimulator
-    face = Face.default(5000)                   # or mesh_io.load_face("my_skin.ply")
+    face = Face.default(5000)                   # the MakeHuman head; or mesh_io.load_face("my_skin.ply")
     model = SkinModel(face, mode="chewing")     # "open": lips solved; "chewing": lips rigid
     sim = SkinSimulator(model, solver="newton", clock=time.perf_counter)  # or "live", "rk4"...
     frame = sim.step(pose)                      # JawPose -> SkinFrame
@@ -16,7 +16,8 @@ Typical use (the renderer and the controller)::
     model.bone_positions(pose)                  # {"mandible": (k, 3), ...}; face.bones
     frame.diagnostics                           # iterations, residual_n, kinetic_j, ...
 
-Modules: ``headgen`` (procedural head), ``bones``, ``regions``, ``face``, ``params``,
+Modules: ``headgen`` (procedural head), ``bones`` (rigid parts), ``anatomy`` (teeth, gums,
+bones, eyes), ``subdivide`` (Loop refinement), ``regions``, ``face``, ``params``,
 ``springs`` (the network), ``energy`` (energy, forces, sparse Hessian), ``model`` (modes and
 kinematics), ``solver_newton`` (fast static solver), ``solvers_explicit`` (the paper's
 integrators), ``simulator``, ``factor`` (sparse Cholesky), ``mesh_io``, ``results_io``,

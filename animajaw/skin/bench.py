@@ -8,10 +8,12 @@ paper's method) run the first ``--explicit-frames`` frames and stop after ``--ca
 ("did not reach rest"). Ratios are medians over the same frames, measured in this run.
 Benchmarks print figures; they assert nothing.
 
-The defaults finish in well under a minute (1,000 and 5,000 nodes, 10 frames, newton, live and
-rk4, explicit solvers capped at 10 s); ``--full`` runs the long sweep (1,000, 5,000 and 20,000
-nodes, 30 frames, every solver family, 60 s caps: several minutes). A progress bar on stderr
-shows which size and solver is running.
+The face is the default head (``--face procedural`` for the procedural one, or a mesh file);
+a size picks its refinement level (the default head: 3,838 nodes for 5,000, 15,278 for 20,000).
+The defaults finish in well under a minute (5,000 nodes, 10 frames, newton, live and rk4,
+explicit solvers capped at 10 s); ``--full`` runs the long sweep (5,000 and 20,000 nodes, 30
+frames, every solver family, 60 s caps: several minutes). A progress bar on stderr shows which
+size and solver is running.
 """
 
 from __future__ import annotations
@@ -35,9 +37,9 @@ AGREEMENT_M = 1e-4
 #: The baked skin's largest node error against the full solver.
 BAKED_MAX_M = 3e-4
 #: The quick default and the long sweep of --full: sizes, frames, solvers, explicit frames, cap.
-QUICK = dict(sizes=[1000, 5000], frames=10, solvers=["newton", "live", "rk4"], explicit_frames=3,
+QUICK = dict(sizes=[5000], frames=10, solvers=["newton", "live", "rk4"], explicit_frames=3,
              cap_s=10.0)
-FULL = dict(sizes=[1000, 5000, 20000], frames=30,
+FULL = dict(sizes=[5000, 20000], frames=30,
             solvers=["newton", "live", "rk4", "midpoint", "euler", "rk4-paper"], explicit_frames=6,
             cap_s=60.0)
 
@@ -65,6 +67,9 @@ def add_arguments(parser) -> None:
                         help=f"time cap per explicit solver and size, seconds (default {q['cap_s']:g})")
     parser.add_argument("--live-budget", type=integer(Range(1, 1000)), default=20,
                         help="CG iterations per live frame (in one Newton step; default 20)")
+    parser.add_argument("--face", default="default", metavar="FACE",
+                        help="default (the MakeHuman head), procedural (any size from 300 nodes), "
+                        "or a face mesh file (its own size; --sizes ignored)")
     parser.add_argument("--bend-modulus", type=number(Range(0.0, 0.1, "N m")), default=None,
                         metavar="N_M", help="skin bending modulus, N m (default: SkinParams', 7e-4; "
                         "0: the paper's springs alone)")
@@ -74,6 +79,17 @@ def _ms(seconds: float) -> str:
     """Milliseconds, 9 wide: three decimals below 1 ms (the baked skin), one above."""
     ms = seconds * 1e3
     return f"{ms:9.3f}" if ms < 1.0 else f"{ms:9.1f}"
+
+
+def bench_face(which: str, n_nodes: int, params) -> Face:
+    """The face a skin benchmark runs on: "default", "procedural" or a mesh file."""
+    if which == "default":
+        return Face.default(n_nodes, params=params)
+    if which == "procedural":
+        return Face.procedural(n_nodes, params=params)
+    from animajaw.skin.mesh_io import load_face
+
+    return load_face(which, params=params)
 
 
 def _chewing_poses(n_frames: int) -> list[JawPose]:
@@ -104,7 +120,7 @@ def _bench_size(n_nodes, solvers, args, poses, say, bar):
     t0 = time.perf_counter()
     from animajaw.skin.params import SkinParams
 
-    model = SkinModel(Face.default(n_nodes, params=SkinParams(bend_modulus_n_m=args.bend_modulus)), "chewing")
+    model = SkinModel(bench_face(args.face, n_nodes, SkinParams(bend_modulus_n_m=args.bend_modulus)), "chewing")
     say(f"\n== {model.n_skin} skin nodes ({model.n_free} free), {len(model.network)} springs, "
           f"{len(poses)} chewing frames; setup {time.perf_counter() - t0:.2f} s")
     bar.set_description(f"{n_nodes} nodes: reference", refresh=True)

@@ -19,14 +19,28 @@ ARCH_DEPTH_M = 0.036
 N_TEETH_PER_ARCH = 14
 
 
+#: what a rigid part is made of: how the renderer draws it
+MATERIALS = ("bone", "tooth", "gum", "tongue", "eye", "lining")
+
+
 @dataclass(frozen=True)
 class BoneMesh:
-    """One rigid mesh: name, points (n, 3) m, triangles (F, 3), carrier "skull" or "jaw"."""
+    """One rigid part under or beside the skin: name, points (n, 3) m, triangles (F, 3),
+    carrier "skull" or "jaw" (what moves it), material (one of ``MATERIALS``) and optional
+    per-point colours rgb (n, 3) uint8 (the eyes' irises)."""
 
     name: str
     points: np.ndarray
     triangles: np.ndarray
     carrier: str
+    material: str = "bone"
+    rgb: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.carrier not in ("skull", "jaw"):
+            raise ValueError(f"BoneMesh {self.name}: carrier = {self.carrier!r}: expected skull or jaw")
+        if self.material not in MATERIALS:
+            raise ValueError(f"BoneMesh {self.name}: material = {self.material!r}: expected one of {MATERIALS}")
 
 
 def _arch(n: int, y: float) -> np.ndarray:
@@ -93,7 +107,7 @@ def default_bones() -> list[BoneMesh]:
     lo_pts, lo_tris = _teeth(OCCLUSAL_Y_M - 0.0003, OCCLUSAL_Y_M - 0.0090)
     return [
         BoneMesh("maxilla", maxilla_pts, maxilla_tris, "skull"),
-        BoneMesh("upper_teeth", up_pts, up_tris, "skull"),
+        BoneMesh("upper_teeth", up_pts, up_tris, "skull", "tooth"),
         BoneMesh("mandible", mandible_pts, mandible_tris, "jaw"),
-        BoneMesh("lower_teeth", lo_pts, lo_tris, "jaw"),
+        BoneMesh("lower_teeth", lo_pts, lo_tris, "jaw", "tooth"),
     ]

@@ -69,9 +69,8 @@ class SpringSystem:
         """Add a bending energy (see :class:`Bending`) to the springs'; None removes it. Its
         Hessian D L^T A^-1 L is constant and stays apart from the springs' block pattern
         (``hessian`` adds it on request, ``product`` applies it per coordinate): merged into
-        the springs' 3x3 blocks it tripled their number (two-ring stencil), and both the
-        assembly and the products of every Newton step with it (measured: 72 against 37 ms
-        per frame at 5k nodes with it merged, most of the difference there)."""
+        the springs' 3x3 blocks it would triple their number (two-ring stencil), and both the
+        assembly and the products of every Newton step with it."""
         self._bend = bending
         if bending is not None:
             self._bend_qff = bending.q[self.free][:, self.free].tocsr()
@@ -137,8 +136,8 @@ class SpringSystem:
     def energy_change(self, geometry_old, geometry_new) -> float:
         """E(new) - E(old) (J) from the (vectors, lengths) that ``energy_and_forces`` kept at
         two positions, computed without subtracting the two totals: near rest a Newton step
-        lowers the energy by less than the rounding of the total (1e-18 against 1e-14 J at
-        900 nodes, measured), which a line search on totals cannot see.
+        lowers the energy by less than the rounding of the total, which a line search on
+        totals cannot see.
         dl = (|l'|^2 - |l|^2) / (|l'| + |l|), dE = k/2 dl (|l'| + |l| - 2 r) per spring."""
         d0, l0, o0 = geometry_old
         d1, l1, o1 = geometry_new
@@ -268,7 +267,7 @@ class Bending:
     def prime(self, anchors: np.ndarray, rotations: np.ndarray) -> None:
         """Give the rotations R_i (n, 3, 3) of the inner layer at ``anchors`` when they are known
         (the skin model knows them from the jaw pose); ``targets`` then uses them instead of the
-        one-rings' polar decomposition (an SVD per node, 10 ms per frame at 5k nodes)."""
+        one-rings' polar decomposition (an SVD per node, costly every frame)."""
         self._anchors = np.array(anchors, dtype=float)
         self._target = self.area[:, None] * np.einsum("nij,nj->ni", rotations, self.target_rest)
 

@@ -46,8 +46,8 @@ _KEYS = np.array(
 _MOUTH_KEY, _JAW_KEY, _NECK_KEY = 6, 9, 11
 # The lower face (carried by the jaw) ends at the mandible's lower border, the jaw key; the soft
 # floor under the chin belongs to the throat and takes a blended share of the jaw's motion. When
-# it ended at the neck-chin angle instead, the chin swinging back at wide opening crushed the
-# skin at that angle into folds from 24 degrees of hinge (measured).
+# it ended at the neck-chin angle instead, the chin swinging back at wide opening would crush
+# the skin at that angle into folds.
 _LOWER_FACE_END_KEY = _JAW_KEY
 PHI_MAX_RAD = np.deg2rad(100.0)
 MOUTH_HALF_WIDTH_M = 0.025

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import csv
 import warnings
+from functools import lru_cache
 from pathlib import Path
 
 import meshio
@@ -23,6 +24,7 @@ import numpy as np
 
 from animajaw.errors import DataFileError
 from animajaw.skin import regions as R
+from animajaw.skin.bones import BoneMesh
 from animajaw.skin.face import Face
 from animajaw.skin.params import SkinParams
 
@@ -169,9 +171,65 @@ def read_regions(path, n_points: int) -> np.ndarray:
     return labels
 
 
-def load_face(path, regions_path=None, params: SkinParams | None = None) -> Face:
-    """A ``Face`` from a mesh file and its regions (point data or ``regions_path`` sidecar)."""
+def load_face(path, regions_path=None, params: SkinParams | None = None,
+              n_nodes: int | None = None) -> Face:
+    """A ``Face`` from a mesh file and its regions (point data or ``regions_path`` sidecar),
+    with the rigid parts of a ``NAME.parts.npz`` beside it if there is one (a head written by
+    ``save_head``); ``n_nodes`` refines the skin by Loop subdivision to the level whose node
+    count is nearest it (None: as in the file)."""
     path = Path(path)
+    points, tris, labels, parts, source = _read_face_arrays(path, regions_path)
+    if n_nodes is not None:
+        points, tris, labels = _refined(points, tris, labels, n_nodes)
+    pivot = np.zeros(3)
+    try:
+        return Face.from_surface(points, tris, labels, params=params, source=str(path),
+                                 bones=parts, pivot_m=pivot)
+    except ValueError as exc:
+        raise DataFileError(source, "regions", "mouth", str(exc)) from exc
+
+
+def _refined(points, tris, labels, n_nodes: int):
+    from animajaw.skin.subdivide import refine
+
+    level, _ = _level(points, tris, n_nodes)
+    if level == 0:
+        return points, tris, labels
+    corners = _slit_corners(points, tris, labels)
+    fixed = np.zeros(len(points), dtype=bool)
+    fixed[corners] = True
+    pts, tri, lab, _ = refine(points, tris, labels, level, fixed)
+    return pts, tri, lab
+
+
+def _level(points, tris, n_nodes: int) -> tuple[int, int]:
+    from animajaw.skin.subdivide import levels_for
+
+    return levels_for(len(points), len(R.edges_of(tris)), len(tris), n_nodes)
+
+
+def default_nodes(n_nodes: int) -> int:
+    """The skin nodes ``default_face(n_nodes)`` has (its refinement level's count), without
+    building it: what a memory estimate should use."""
+    _, (points, tris, *_rest) = _default_arrays()
+    return _level(points, tris, int(n_nodes))[1]
+
+
+def _slit_corners(points, tris, labels) -> np.ndarray:
+    """The slit's two corners: its boundary vertices where the upper and the lower lip meet
+    (the lateral extremes of the lips' boundary vertices)."""
+    from animajaw.skin.face import boundary_vertices
+
+    on_b = boundary_vertices(tris, len(points))
+    lips = np.flatnonzero(on_b & np.isin(labels, (R.UPPER_LIP, R.LOWER_LIP)))
+    if lips.size == 0:
+        return np.zeros(0, dtype=np.int64)
+    x = points[lips, 0]
+    return lips[[int(np.argmin(x)), int(np.argmax(x))]]
+
+
+def _read_face_arrays(path: Path, regions_path=None):
+    """(points, triangles, labels, parts, where the labels came from) of a face file."""
     points, tris, point_data = read_surface(path)
     points, tris, point_data = _merge_duplicates(points, tris, point_data)
     check_manifold(path, tris, len(points))
@@ -190,10 +248,9 @@ def load_face(path, regions_path=None, params: SkinParams | None = None) -> Face
     missing = [name for name in REQUIRED_REGIONS if name not in present]
     if missing:
         raise DataFileError(source, "regions", sorted(present), f"also {', '.join(missing)}")
-    try:
-        return Face.from_surface(points, tris, labels, params=params, source=str(path))
-    except ValueError as exc:
-        raise DataFileError(source, "regions", "mouth", str(exc)) from exc
+    parts_path = parts_file(path)
+    parts = read_parts(parts_path) if parts_path.is_file() else []
+    return points, tris, labels, parts, source
 
 
 def save_face(face: Face, path) -> Path:
@@ -203,3 +260,91 @@ def save_face(face: Face, path) -> Path:
                        point_data={"regions": face.labels.astype(np.int32)})
     meshio.write(path, mesh)
     return path
+
+
+PARTS_FORMAT = 1
+DEFAULT_HEAD = "makehuman.ply"
+
+
+def parts_file(path) -> Path:
+    """The rigid parts' file beside a face file: ``NAME.parts.npz`` for ``NAME.ply``."""
+    path = Path(path)
+    return path.with_name(path.stem + ".parts.npz")
+
+
+def save_head(points_m, triangles, labels, parts, path, source: dict | None = None,
+              parts_path=None) -> list[Path]:
+    """Write a head: the skin with its region codes (``path``, any meshio format, e.g. PLY) and
+    its rigid parts (``parts_path``, by default ``parts_file(path)``: each part's points,
+    triangles, carrier, material and colours, and ``source`` as JSON). Returns the files
+    written."""
+    path = Path(path)
+    mesh = meshio.Mesh(np.asarray(points_m, dtype=float), [("triangle", np.asarray(triangles, dtype=np.int32))],
+                       point_data={"regions": np.asarray(labels).astype(np.int32)})
+    meshio.write(path, mesh, binary=True) if path.suffix.lower() == ".ply" else meshio.write(path, mesh)
+    arrays = {"format": np.array(PARTS_FORMAT), "names": np.array([p.name for p in parts]),
+              "source": np.array(json.dumps(source or {}))}
+    for i, p in enumerate(parts):
+        arrays[f"points_{i}"] = np.asarray(p.points, dtype=np.float32)
+        arrays[f"triangles_{i}"] = np.asarray(p.triangles, dtype=np.int32)
+        arrays[f"carrier_{i}"] = np.array(p.carrier)
+        arrays[f"material_{i}"] = np.array(p.material)
+        if p.rgb is not None:
+            arrays[f"rgb_{i}"] = np.asarray(p.rgb, dtype=np.uint8)
+    out = parts_file(path) if parts_path is None else Path(parts_path)
+    with open(out, "wb") as fh:
+        np.savez_compressed(fh, **arrays)
+    return [path, out]
+
+
+def read_parts(path) -> list[BoneMesh]:
+    """The rigid parts written by ``save_head``; DataFileError (one line) when malformed."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            fmt = int(z["format"])
+            if fmt != PARTS_FORMAT:
+                raise DataFileError(path, "format", fmt, f"parts format {PARTS_FORMAT}")
+            out = []
+            for i, name in enumerate(z["names"]):
+                rgb = z[f"rgb_{i}"] if f"rgb_{i}" in z.files else None
+                out.append(BoneMesh(str(name), z[f"points_{i}"].astype(float),
+                                    z[f"triangles_{i}"].astype(np.int64), str(z[f"carrier_{i}"]),
+                                    str(z[f"material_{i}"]), rgb))
+            return out
+    except DataFileError:
+        raise
+    except (OSError, KeyError, ValueError) as exc:
+        raise DataFileError(path, "parts", type(exc).__name__, f"a head's parts file ({exc})") from exc
+
+
+def read_source(path) -> dict:
+    """The ``source`` note written with a head's parts ({} when there is none)."""
+    p = parts_file(path)
+    if not p.is_file():
+        return {}
+    with np.load(p, allow_pickle=False) as z:
+        return json.loads(str(z["source"])) if "source" in z.files else {}
+
+
+@lru_cache(maxsize=4)
+def _default_arrays():
+    from animajaw.resources import data_dir
+
+    path = data_dir("sim") / "faces" / DEFAULT_HEAD
+    return path, _read_face_arrays(path)
+
+
+@lru_cache(maxsize=8)
+def _default_refined(n_nodes: int):
+    path, (points, tris, labels, parts, _) = _default_arrays()
+    return _refined(points, tris, labels, n_nodes)
+
+
+def default_face(n_nodes: int = 5000, params: SkinParams | None = None) -> Face:
+    """The shipped default head (MakeHuman's, ``sim/faces/makehuman.ply`` with its parts),
+    refined to the Loop level whose node count is nearest ``n_nodes``."""
+    path, (_, _, _, parts, _) = _default_arrays()
+    points, tris, labels = _default_refined(int(n_nodes))
+    return Face.from_surface(points, tris, labels, params=params, bones=parts,
+                             source=f"MakeHuman head ({path.name}), {len(points)} nodes")

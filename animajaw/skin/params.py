@@ -3,39 +3,33 @@
 The defaults are resolution independent: masses and anchor stiffnesses are given per unit area
 and multiplied by each node's share of the surface, while the membrane springs (skin-skin) keep
 one stiffness whatever the mesh size (a triangulated membrane's in-plane stiffness depends on the
-edge spring constant, not on the edge length). So the same face at 1k and 20k nodes settles to
+edge spring constant, not on the edge length). So the same face at every resolution settles to
 nearly the same shape.
 
 Anchor stiffness: grid-scale wrinkles appear when a compressed membrane's negative transverse
 stiffness (about the membrane spring constant times the compression, per spring) exceeds a
-node's anchor stiffness, which shrinks with the node's area: finer meshes wrinkle sooner. At
-1e6 N/m^3 the 20k-node face buckled under the chin while chewing (Newton stalled, measured);
-4e6 N/m^3 holds to 10 degrees at 20k nodes. The skin then follows its inner layer within a few
-millimetres (membrane smoothing length sqrt(k / (2 kappa)) = 2.7 mm).
+node's anchor stiffness, which shrinks with the node's area: finer meshes wrinkle sooner. The
+skin follows its inner layer within a few millimetres (membrane smoothing length
+sqrt(k / (2 kappa)) = 2.7 mm).
 
 Buckling: with rest lengths equal to the initial lengths the spring set has no bending
 stiffness and wrinkles at grid scale as soon as the skin is compressed (see
-shared/reference/skin-physics.md; measured here too: negative Hessian eigenvalues under the
-chin at 1.5 degrees and Newton stalling). Two things hold it:
+shared/reference/skin-physics.md). Two things hold it:
 - *skin pre-tension*: the skin-skin rest lengths are ``pretension_ratio`` = 0.8 of the initial
   lengths (none on the lips, ramping up around them: ``springs.pretension_ratios``), so the
   membrane takes 20% of compression before it can buckle;
 - *bending* (``bend_modulus_n_m`` = 7e-4 N m, on by default; ``energy.Bending``): under
   compression nothing else resists a wrinkle at the grid scale but each node's own anchor
   springs, which shrink with the node's area, so with the springs alone the finer the face the
-  sooner it folds (10k nodes from 30.5 degrees of hinge, 20k from 20, chewing mode at 20k from
-  11, measured). A bending modulus is the skin's own (E about 1 MPa, 2 mm thick) and gives the
-  same physics at every resolution. It costs 1.35x the springs alone per frame at 5k nodes
-  (44.6 against 33.1 ms, ``animajaw bench skin --sizes 5000 --solvers newton --bend-modulus 0``
-  against the default). 0 gives the paper's spring set alone.
+  sooner it folds. A bending modulus is the skin's own (E about 1 MPa, 2 mm thick) and gives the
+  same physics at every resolution (``animajaw bench skin --bend-modulus 0`` prints what it
+  costs). 0 gives the paper's spring set alone.
 
-With both, and the face built as ``headgen``, ``regions`` and ``face`` describe (evenly spaced
-rows at the mouth, the lips' jaw weights tied at the corners, the inner layer offset along
-smoothed normals) and the chewing lips carrying their own anchors (``model.lip_weights``), the
-skin stays connected over the whole pose envelope from 900 to 20k nodes, in both modes: no
-triangle turned over, skin springs under 2.7x in open mode and 2x in chewing mode (measured;
-tests/test_skin_physics.py walks every extreme at 900 and 5k nodes and the hardest at 20k). The
-flap springs (``bend_stiffness_n_m`` > 0, e.g. 20 N/m), an older bending term, are off.
+With both, the jaw field of ``regions.harmonic_jaw_weights`` and the modioli (``face``), the
+default head's skin stays connected over the whole pose envelope (tests/test_head_skin.py walks
+every extreme at 5k and 20k nodes in both modes; its bounds and the figures behind each default
+are in docs/design-notes.md). The flap springs (``bend_stiffness_n_m`` > 0, e.g. 20 N/m), an
+older bending term, are off.
 
 The generated shape is not exactly the rest state: the simulator first settles the rest pose
 (the skin moves about 2 mm towards its anchors).
@@ -55,8 +49,8 @@ class SkinParams:
     bend_stiffness_n_m: each flap (bending) spring, N/m; 0 (default) leaves them out.
     bend_modulus_n_m: bending modulus D (N m) of the skin relative to its inner layer
         (``energy.Bending``: D/2 int |lap(skin - anchor) - its rotated rest value|^2); 7e-4 N m
-        (E about 1 MPa, 2 mm thick) by default, which keeps faces finer than 5k nodes from
-        folding (see above); 0 is the paper's spring set alone.
+        (E about 1 MPa, 2 mm thick) by default, which keeps fine faces from folding (see above);
+        0 is the paper's spring set alone.
     anchor_stiffness_n_m3: own-anchor spring stiffness per unit of the node's area (N/m per m^2).
     neighbour_anchor_stiffness_n_m3: the same for the springs to the neighbours' anchors (shared
         between the node's neighbours).
@@ -64,16 +58,26 @@ class SkinParams:
     lip_corner_fraction: fraction of the mouth half-width, from each corner, that gets them.
     inner_depth_m: the inner layer is the skin offset inwards by this depth.
     pretension_ratio: skin-skin rest length / initial length (1 = no pre-tension).
-    lip_relief_m: distance over which the pre-tension ramps from none on the lips to
+    lip_relief_full_m: the skin within this distance of the lips carries no pre-tension (the
+        ring of the orbicularis oris: a slit in a tensioned sheet is pulled open, and a closed
+        mouth would settle with its lips apart).
+    lip_relief_m: distance beyond that over which the pre-tension ramps up to
         ``pretension_ratio`` (see ``springs.pretension_ratios``); 0 for pre-tension everywhere.
-    jaw_blend_radius_m: distance over which the anchors' jaw weight blends from skull (0) to jaw
-        (1) across region boundaries (mouth corners, jaw line, under the chin).
+    jaw_blend_radius_m: the skull's part of the face farther than this from the jaw regions is
+        held to the skull (jaw weight 0); nearer, the weight blends (``regions.harmonic_jaw_weights``).
+    jaw_band_in_m: the jaw regions nearer than this to any other region blend too; beyond, the
+        lower face goes with the jaw (weight 1).
+    throat_decay_m: over the throat the jaw's share falls off over about this distance.
     lip_tie_fraction: the lips' jaw weights are tied across the slit from each corner over this
-        fraction of the mouth's half-width (``regions.lip_ties``); 0 for none.
+        fraction of the mouth's half-width (``regions.lip_ties``), and pulled to the lip's own
+        weight (upper 0, lower 1) only inside it; 0 for none.
+    modiolus_radius_m: the skin within this of each corner of the slit moves as one unit with
+        one weight (``face.modiolus``); 0 for none.
+    chewing_lip_band_m: in chewing mode, the jaw's core keeps this far from the rigid lips.
     inner_smoothing_m: the inner layer is offset along the vertex normals smoothed over this
         distance (``face.inner_normals``); 0 for the skin's own normals.
-    jaw_weight_smoothing_m: the jaw weights, face and throat blended, are smoothed over this
-        distance at last (``regions.jaw_weights``).
+    jaw_weight_smoothing_m: the jaw weights are smoothed over this distance at last
+        (``face.jaw_field``).
     """
 
     areal_density_kg_m2: float = 3.3
@@ -87,10 +91,15 @@ class SkinParams:
     inner_depth_m: float = 0.006
     pretension_ratio: float = 0.8
     jaw_blend_radius_m: float = 0.05
+    lip_relief_full_m: float = 0.01
     lip_relief_m: float = 0.02
-    lip_tie_fraction: float = 0.35
+    lip_tie_fraction: float = 0.5
     inner_smoothing_m: float = 0.01
-    jaw_weight_smoothing_m: float = 0.03
+    jaw_weight_smoothing_m: float = 0.025
+    jaw_band_in_m: float = 0.01
+    throat_decay_m: float = 0.03
+    chewing_lip_band_m: float = 0.01
+    modiolus_radius_m: float = 0.004
 
     def __post_init__(self):
         for name in (
@@ -103,6 +112,8 @@ class SkinParams:
             value = getattr(self, name)
             if not value > 0:
                 raise ValueError(f"SkinParams: {name} = {value!r}: expected a positive number")
+        if not self.lip_relief_full_m >= 0:
+            raise ValueError(f"SkinParams: lip_relief_full_m = {self.lip_relief_full_m!r}: expected a number >= 0")
         if not 0 < self.pretension_ratio <= 1:
             raise ValueError(
                 f"SkinParams: pretension_ratio = {self.pretension_ratio!r}: expected in (0, 1]"

@@ -2,11 +2,11 @@
 
 Labels are small integers (``REGION_CODES``); a user's mesh gives them as a point-data array or
 a sidecar file with either the codes or the names. The jaw weight of a node's inner-layer
-anchor is 1 in the lower face and lower lip (carried rigidly by the lower jaw), 0 elsewhere
-(fixed to the skull or the torso), then blended by diffusion over the mesh so that the anchors
-do not jump from fixed to jaw-carried across one edge (that gave 4x spring stretch and no
-convergence in the measured pitfalls). Over the throat the blend is harmonic, from the jaw
-regions above to the held base and sides of the neck (see ``jaw_weights``).
+anchor (``harmonic_jaw_weights``) is 1 on the jaw's core (the lower face, carried rigidly by the
+lower jaw) and 0 on the skull's, and between them the smoothest field that joins the two, so
+that no anchor jumps from fixed to jaw-carried across an edge. The throat channel's weights
+(``throat_weights``) spread the Adam's apple's motion round its patch. Why each choice: see
+docs/design-notes.md, "The skin and the renderer".
 """
 
 from __future__ import annotations
@@ -21,6 +21,9 @@ UPPER_LIP = 2
 LOWER_LIP = 3
 THROAT = 4
 ADAMS_APPLE = 5
+#: held where it is by the skull or the torso and not simulated: skin the jaw does not reach
+#: (scalp, ears, eyelids, nose, the back of the neck), so its shape stays as modelled
+HELD = 6
 
 REGION_CODES = {
     "upper_face": UPPER_FACE,
@@ -29,6 +32,7 @@ REGION_CODES = {
     "lower_lip": LOWER_LIP,
     "throat": THROAT,
     "adams_apple": ADAMS_APPLE,
+    "held": HELD,
 }
 REGION_NAMES = {code: name for name, code in REGION_CODES.items()}
 
@@ -52,9 +56,10 @@ def adjacency(n_nodes: int, edges: np.ndarray) -> sp.csr_matrix:
 
 
 def diffuse(values: np.ndarray, adj: sp.csr_matrix, radius_m: float, edge_m: float,
-            fixed: np.ndarray | None = None) -> np.ndarray:
+            fixed: np.ndarray | None = None, pull: tuple | None = None) -> np.ndarray:
     """Smooth ``values`` (n,) by Jacobi averaging over neighbours; ``fixed`` (n,) bool nodes
-    keep their values.
+    keep their values; ``pull`` (share (n,), target (n,)): after each step a node moves that
+    share of the way back to its target.
 
     Diffusion spreads about edge_m * sqrt(iterations), so the iteration count is chosen from
     the physical ``radius_m`` and the typical edge length: the blend has the same width in
@@ -67,6 +72,8 @@ def diffuse(values: np.ndarray, adj: sp.csr_matrix, radius_m: float, edge_m: flo
     keep = None if fixed is None else w[fixed].copy()
     for _ in range(iterations):
         w = 0.5 * w + 0.5 * (adj @ w) / deg
+        if pull is not None:
+            w += pull[0] * (pull[1] - w)
         if keep is not None:
             w[fixed] = keep
     return w
@@ -77,12 +84,10 @@ def lip_ties(points: np.ndarray, lip_pairs: np.ndarray, n_nodes: int, fraction: 
     slit nodes: weight 1 at the corners, falling linearly to 0 at ``fraction`` of the mouth's
     half-width from each corner.
 
-    Without them the jaw weight jumps across the slit right up to the corner vertex (upper lip
-    about 0.05, lower lip 0.8), so the anchors of the two lips a few millimetres from a corner
-    part by most of the jaw's motion and the skin at the tip of the slit stretched the more the
-    finer the mesh (3.7x at 10k nodes, measured; a slit tip is singular). With them the lips'
-    weights meet at the corners, as the modiolus, where the lip muscles join, is shared by both
-    lips, and the jump grows from nothing along the slit."""
+    With them the lips' weights meet at the corners, as the modiolus, where the lip muscles
+    join, is shared by both lips, and the jump across the slit grows from nothing along it;
+    without them it runs right up to the corner, a slit tip, where the skin's strain is
+    singular (it grows as the mesh gets finer)."""
     pairs = np.asarray(lip_pairs, dtype=np.int64)
     if pairs.size == 0 or fraction <= 0:
         return sp.csr_matrix((n_nodes, n_nodes))
@@ -97,50 +102,6 @@ def lip_ties(points: np.ndarray, lip_pairs: np.ndarray, n_nodes: int, fraction: 
     return t.tocsr()
 
 
-def jaw_weights(labels: np.ndarray, adj: sp.csr_matrix, radius_m: float, edge_m: float,
-                rim: np.ndarray | None = None, ties: sp.csr_matrix | None = None,
-                smooth_m: float = 0.0):
-    """Anchor jaw weights (n,) in [0, 1]: 1 in the jaw regions, blended across boundaries.
-
-    The face blends by diffusion over ``radius_m``, among the face's nodes only when the throat
-    has its own blend: diffused into the throat as well, the jaw weight fell to 0.72 at the chin
-    and the mandible showed through the skin under it at wide opening (6.8 mm at 35 degrees,
-    5k nodes; 0.76 and at most 0.1 mm out without, after the smoothing below, measured). The throat (throat and Adam's apple labels)
-    takes the harmonic interpolation between the jaw regions above it and 0 on its held ``rim``
-    (the base and sides of the neck, carried by the torso): the blend is spread over the whole
-    neck, as evenly as the mesh allows, instead of over the blend radius below the chin.
-    ``ties`` (see ``lip_ties``) join the lips across the slit for the face's blend. Last, the
-    whole field is smoothed over ``smooth_m``: the face's blend ends flat at the throat and the
-    throat's starts steep, and at 20k nodes the skin folded at that kink under the chin (from
-    33.5 degrees with the full lateral shift, measured; 0.015 m: from 36; 0.03 m: none). When
-    the jaw opens wide the chin swings back towards the neck; a short blend there crushed the
-    skin at the neck-chin angle into folds (inverted triangles from 19 degrees at 5k nodes,
-    measured).
-    """
-    w0 = np.isin(labels, JAW_REGIONS).astype(float)
-    throat = np.isin(labels, (THROAT, ADAMS_APPLE))
-    links = links_all = adj if ties is None else adj + ties
-    if rim is not None and throat.any():  # the throat takes its own blend below
-        keep = sp.diags((~throat).astype(float))
-        links = (keep @ links @ keep).tocsr()
-    w = np.clip(diffuse(w0, links, radius_m, edge_m), 0.0, 1.0)
-    if rim is None or not throat.any():
-        return w
-    held = np.asarray(rim, dtype=bool) & throat
-    w[held] = 0.0
-    unknown = np.flatnonzero(throat & ~held)
-    known = np.flatnonzero(~(throat & ~held))
-    if unknown.size == 0 or not held.any():
-        return w
-    lap = (sp.diags(np.asarray(adj.sum(axis=1)).ravel()) - adj).tocsr()
-    a = lap[unknown][:, unknown].tocsc()
-    b = -(lap[unknown][:, known] @ w[known])
-    w[unknown] = spla.spsolve(a, b)
-    if smooth_m > 0:  # round off the kink where the face's blend meets the throat's
-        w = diffuse(w, links_all, smooth_m, edge_m, fixed=held)
-    return np.clip(w, 0.0, 1.0)
-
-
 def throat_weights(
     points: np.ndarray, labels: np.ndarray, adj: sp.csr_matrix, radius_m: float, edge_m: float
 ):
@@ -149,7 +110,7 @@ def throat_weights(
     One smooth field: the patch's indicator diffused over the blend radius and scaled to 1 at
     its peak (in the patch). The anchors use it everywhere; the kinematic patch nodes use it
     too, so they move with the anchors under them (a bump confined to the patch, or a rigid
-    patch, stretched the skin at its rim 2.3-2.9x for a 12 mm rise: measured).
+    patch, stretches the skin at its rim).
     """
     patch = labels == ADAMS_APPLE
     if not patch.any():
@@ -158,3 +119,99 @@ def throat_weights(
     anchor = np.clip(field / field[patch].max(), 0.0, 1.0)
     skin = np.where(patch, anchor, 0.0)
     return skin, anchor
+
+
+def lip_pull(points: np.ndarray, labels: np.ndarray, lip_pairs: np.ndarray, corner_fraction: float):
+    """(share (n,) in [0, 1], target (n,)): how strongly each lip node is held to its lip's jaw
+    weight (upper 0, lower 1): fully at the midline, fading to nothing ``corner_fraction`` of the
+    mouth's half-width from the corners; 0 off the lips."""
+    pairs = np.asarray(lip_pairs, dtype=np.int64)
+    x = points[:, 0] - (points[pairs.ravel(), 0].mean() if pairs.size else 0.0)
+    half = np.abs(x[pairs.ravel()]).max() if pairs.size else np.inf
+    lips = np.isin(labels, (UPPER_LIP, LOWER_LIP))
+    reach = max((1.0 - corner_fraction) * half, 1e-9)
+    share = np.where(lips, np.clip(1.0 - np.abs(x) / reach, 0.0, 1.0) ** 2, 0.0)
+    return share, (labels == LOWER_LIP).astype(float)
+
+
+def harmonic_jaw_weights(points: np.ndarray, laplacian: sp.csr_matrix, labels: np.ndarray,
+                         rim: np.ndarray, ties: sp.csr_matrix, lip_pairs: np.ndarray,
+                         corner_fraction: float, band_in_m: float, band_out_m: float,
+                         area_m2: np.ndarray | None = None, throat_decay_m: float = 0.0,
+                         lip_values: tuple[float, float] | None = None,
+                         lip_band_m: float = 0.0, rigid: list | None = None) -> np.ndarray:
+    """Anchor jaw weights (n,) in [0, 1]: the harmonic field (``laplacian``, e.g. the cotangent
+    Laplacian, plus the lip ``ties``) that is 1 on the jaw's core and 0 on the skull's, and
+    pulled towards 1 on the lower lip and 0 on the upper lip.
+
+    Jaw core: the lower face farther than ``band_in_m`` from any other region; skull core:
+    the held skin, the rim of the neck and the upper face farther than ``band_out_m`` from the
+    jaw regions. Between them (the cheeks, the edge of the jaw region, the throat) the weight is
+    the smoothest field joining the two, which keeps the anchors' motion, and the skin's strain,
+    as even as the constraints allow, and leaves the upper lip with the skull and the chin with
+    the jaw (a blend diffused from the jaw regions spread into the one and fell short at the
+    other). The lips are pulled to their targets by a penalty that is strongest at the midline
+    and fades to nothing ``corner_fraction`` of the half-width from the corners, so the two lips'
+    weights meet there through the ties and no step is left where a constraint ends. Over the
+    throat the field is screened (``throat_decay_m`` > 0: it falls off over that distance from
+    the jaw, as the soft floor under the chin hangs from the hyoid, not from the jaw; with the
+    jaw's border on three sides of it the harmonic field alone stays near 1 under the whole
+    chin and falls steeply at the neck).
+
+    ``lip_values`` (upper, lower): the lips are held at these weights instead (the rigid lips
+    of the chewing mode), and the jaw's core keeps ``lip_band_m`` away from them, so the skin
+    between the lips and the chin shares out their difference. ``rigid``: groups of nodes (index
+    arrays) that take one weight each (the modioli, which move as units)."""
+
+    from scipy.spatial import cKDTree
+
+    n = len(labels)
+    jaw = np.isin(labels, JAW_REGIONS)
+    non_jaw = ~jaw
+    d_out = cKDTree(points[jaw]).query(points)[0] if jaw.any() else np.full(n, np.inf)
+    d_in = cKDTree(points[non_jaw]).query(points)[0] if non_jaw.any() else np.full(n, np.inf)
+    one = (labels == LOWER_FACE) & (d_in > band_in_m)
+    zero = (labels == HELD) | ((labels == UPPER_FACE) & (d_out > band_out_m))
+    zero |= np.asarray(rim, dtype=bool) & np.isin(labels, (THROAT, ADAMS_APPLE, UPPER_FACE))
+    zero &= ~one
+    w = np.where(one, 1.0, 0.0)
+    if lip_values is not None:
+        lips_all = np.isin(labels, (UPPER_LIP, LOWER_LIP))
+        one &= cKDTree(points[lips_all]).query(points)[0] > lip_band_m
+        w[~one] = 0.0
+        for code, value in zip((UPPER_LIP, LOWER_LIP), lip_values):
+            held_lip = labels == code
+            w[held_lip] = value
+            one &= ~held_lip
+            zero |= held_lip
+    free = np.flatnonzero(~(one | zero))
+    if free.size == 0:
+        return w
+    lap = (laplacian + (sp.diags(np.asarray(ties.sum(axis=1)).ravel()) - ties)).tocsr()
+    share, target = lip_pull(points, labels, lip_pairs, corner_fraction)
+    pull = LIP_PULL * share if lip_values is None else np.zeros(n)
+    known = np.flatnonzero(one | zero)
+    if throat_decay_m > 0 and area_m2 is not None:
+        throat = np.isin(labels, (THROAT, ADAMS_APPLE))
+        pull = pull + np.where(throat, np.asarray(area_m2) / throat_decay_m ** 2, 0.0)
+    a = (lap[free][:, free] + sp.diags(pull[free])).tocsr()
+    b = pull[free] * target[free] - lap[free][:, known] @ w[known]
+    # each rigid group is one unknown: w_free = P v (P maps a group's nodes to its first one)
+    col = np.arange(free.size)
+    where = np.full(n, -1)
+    where[free] = col
+    for group in rigid or ():
+        idx = where[np.asarray(group)]
+        idx = idx[idx >= 0]
+        if idx.size > 1:
+            col[idx] = idx[0]
+    uniq, col = np.unique(col, return_inverse=True)
+    prolong = sp.csr_matrix((np.ones(free.size), (np.arange(free.size), col)), shape=(free.size, uniq.size))
+    v = spla.spsolve((prolong.T @ a @ prolong).tocsc(), prolong.T @ b)
+    w[free] = prolong @ v
+    return np.clip(w, 0.0, 1.0)
+
+
+#: strength of the lips' pull to their weights (upper 0, lower 1) at the midline, against the
+#: cotangent Laplacian's unit edge weights
+LIP_PULL = 20.0

@@ -6,10 +6,8 @@ Solvers by name:
   Newton steps (each one Hessian assembly and a line search) and ``live_budget`` CG iterations
   in all. It reports its residual and reaches the tolerance within a few frames once the jaw
   stops, because each frame starts where the last one ended. Capping the CG iterations alone
-  left the frames that needed a third or fourth Newton step (Hessian and line search) over the
-  33 ms of a 30 fps frame at 5k nodes (worst 41 ms against 31 ms with two steps, measured);
-  with the bending term two steps took 33-53 ms a frame, one step and 20 CG iterations 20-28
-  ms (residual about 4e-4 N while the jaw moves, at rest 2 frames after it stops; measured);
+  leaves the frames that need more Newton steps (each a Hessian and a line search) over a 30 fps
+  frame's time, hence the cap on both (``animajaw bench skin`` prints what it costs);
 - "rk4", "midpoint", "euler": the paper's explicit integrators with "tuned" damping;
   "rk4-paper" etc. with the paper's per-node critical damping;
 - "baked": the rest state read off a model fitted to full-solver samples (``bake``: a

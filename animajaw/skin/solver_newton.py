@@ -9,22 +9,20 @@ method:
   *projected* Hessian (compressed springs lose their negative transverse stiffness, see
   ``energy``), which is positive definite, so every direction descends; negative curvature met
   after some CG progress keeps the CG iterate as the step instead (truncated Newton: it
-  descends too, and the exact Hessian keeps its fast convergence; switching for the rest of
-  the call stalled Newton at 1e-8 N with the scalar preconditioner, measured);
+  descends too, and the exact Hessian keeps its fast convergence, where switching for the
+  rest of the call stalls Newton with the scalar preconditioner);
 - each Newton system is solved inexactly by conjugate gradients (relative residual
   ``cg_rtol``), preconditioned (``preconditioner``) by default with a sparse Cholesky factor
   of the Hessian's isotropic part at the rest pose (``SpringSystem.scalar_stiffness``: one
   n x n matrix, factored once, solved for the three coordinates at once; cholespy, else
   scipy's splu). Block Jacobi ("jacobi", the inverse 3x3 diagonal blocks) needs more CG
-  iterations on finer meshes, as the membrane's long-wavelength modes are left to CG: per
-  chewing frame 11 / 31 / 112 at 1k / 5k / 20k nodes against 14 / 19 / 35 with the scalar
-  factor, and 289 against 176 ms per frame at 20k (measured). "cholesky" factors the full
-  projected Hessian at the rest pose: fewer iterations still, but each triangular solve costs
-  ten matrix products here;
+  iterations on finer meshes, as the membrane's long-wavelength modes are left to CG.
+  "cholesky" factors the full projected Hessian at the rest pose: fewer iterations still, but
+  each triangular solve costs about ten matrix products here;
 - the Hessian is assembled once per iteration with a precomputed block pattern, and kept for
   the last iterations once the residual is within ``reuse_below`` tolerances, unless the step
-  it gave cut the residual by less than 4x (a kept Hessian from too far away converged
-  linearly, at half the residual per iteration: 7 iterations on a 20k chewing frame against 5);
+  it gave cut the residual by less than 4x (a kept Hessian from too far away converges
+  linearly);
 - a backtracking (Armijo) line search on the energy: a step is taken only if the energy
   decreases, so the energy never increases along the iterations;
 - the caller warm-starts from the previous frame moved by the anchors' rigid motion.
