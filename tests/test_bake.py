@@ -34,7 +34,7 @@ QUICK_MEAN_M = 5e-5
 
 @pytest.fixture(scope="module")
 def face():
-    return Face.default(NODES)
+    return Face.procedural(NODES)
 
 
 @pytest.fixture(scope="module")
@@ -154,12 +154,12 @@ def test_a_store_of_another_plan_is_refused_in_one_line(face, tmp_path):
 
 def test_a_bake_made_for_anything_else_is_refused_in_one_line(quick_bake, face):
     path = quick_bake.path
-    other_params = Face.default(NODES, params=SkinParams(bend_modulus_n_m=5e-4))
+    other_params = Face.procedural(NODES, params=SkinParams(bend_modulus_n_m=5e-4))
     cases = {
         "mode 'chewing' (bake) against 'open'": SkinModel(face, "open"),
         "params bend_modulus_n_m 0.0007 (bake) against 0.0005": SkinModel(other_params, MODE),
-        "face 'default head, 1500 nodes requested' (bake) against 'default head, 1400": SkinModel(
-            Face.default(1400), MODE),
+        "face 'procedural head, 1500 nodes requested' (bake) against 'procedural head, 1400": SkinModel(
+            Face.procedural(1400), MODE),
     }
     for phrase, other in cases.items():
         with pytest.raises(BakeMismatch) as err:
@@ -237,7 +237,7 @@ def test_a_killed_bake_command_resumes_where_it_stopped(tmp_path):
     import time
 
     out = tmp_path / "k.npz"
-    cmd = [sys.executable, "-m", "animajaw", "bake", "--nodes", str(NODES), "--mode", MODE,
+    cmd = [sys.executable, "-m", "animajaw", "bake", "--face", "procedural", "--nodes", str(NODES), "--mode", MODE,
            "--samples", str(SMALL_SAMPLES), "--workers", "2", "--out", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     store = store_for(out)
@@ -260,13 +260,13 @@ def test_a_killed_bake_command_resumes_where_it_stopped(tmp_path):
 def test_simulate_refuses_a_bake_of_another_face_in_one_line(quick_bake, tmp_path, capsys):
     from animajaw.cli import main
 
-    code = main(["simulate", "chewing", "--nodes", "1400", "--mode", MODE, "--frames", "2",
+    code = main(["simulate", "chewing", "--face", "procedural", "--nodes", "1400", "--mode", MODE, "--frames", "2",
                  "--solver", "baked", "--bake", str(quick_bake.path), "--out", str(tmp_path / "s.npz")])
     err = capsys.readouterr().err
     assert code == 1 and err.count("\n") == 1, err
-    assert "made for another skin: face 'default head, 1500 nodes requested' (bake)" in err
+    assert "made for another skin: face 'procedural head, 1500 nodes requested' (bake)" in err
     assert not (tmp_path / "s.npz").exists()
-    code = main(["simulate", "chewing", "--nodes", str(NODES), "--mode", MODE, "--frames", "3",
+    code = main(["simulate", "chewing", "--face", "procedural", "--nodes", str(NODES), "--mode", MODE, "--frames", "3",
                  "--solver", "baked", "--bake", str(quick_bake.path), "--out", str(tmp_path / "s.npz")])
     out = capsys.readouterr().out
     assert code == 0 and "solver baked (frames: baked 3)" in out
@@ -274,11 +274,10 @@ def test_simulate_refuses_a_bake_of_another_face_in_one_line(quick_bake, tmp_pat
     assert list(data["diag_solver"]) == ["baked"] * 3 and str(data["solver"]) == "baked"
 
 
-def test_the_demo_and_the_window_use_a_bake_when_the_cache_has_one(quick_bake, tmp_path,
-                                                                    monkeypatch):
-    """With a bake of the default face (here at NODES, standing in for BAKED_NODES) in the
-    cache for every skin mode used, the demo's movie and the live window read the skin off it;
-    without, they keep their own resolution and solver."""
+def test_the_demo_and_the_window_use_a_bake_when_the_cache_has_one(tmp_path, monkeypatch):
+    """With a bake of the default face (here a small one at its coarsest level, standing in
+    for BAKED_NODES) in the cache for every skin mode used, the demo's movie and the live
+    window read the skin off it; without, they keep their own resolution and solver."""
     from animajaw.bake import cache
     from animajaw.render.demo import DEMO_NODES, demo_models
     from animajaw.render.live import VIEWER_NODES, viewer_models
@@ -289,13 +288,14 @@ def test_the_demo_and_the_window_use_a_bake_when_the_cache_has_one(quick_bake, t
     assert (models.face.n_nodes, solver) == (Face.default(VIEWER_NODES).n_nodes, "live")
     models, solver = demo_models(MODE)
     assert (models.face.n_nodes, solver) == (Face.default(DEMO_NODES).n_nodes, "newton")
-    path = cache.cached_path(SkinModel(Face.default(NODES), MODE))
+    coarse = Face.default(NODES)
+    path = cache.cached_path(SkinModel(coarse, MODE))
     path.parent.mkdir(parents=True)
-    path.write_bytes(quick_bake.path.read_bytes())
+    run_bake(coarse, MODE, path, samples=SMALL_SAMPLES, workers=1, progress=False)
     models, solver = viewer_models(None, MODE)
-    assert (models.face.n_nodes, solver) == (quick_bake.model.n_nodes, "baked")
+    assert (models.face.n_nodes, solver) == (coarse.n_nodes, "baked")
     models, solver = demo_models(MODE)
-    assert (models.face.n_nodes, solver) == (quick_bake.model.n_nodes, "baked")
+    assert (models.face.n_nodes, solver) == (coarse.n_nodes, "baked")
     _, solver = demo_models("auto")  # the scene needs the open mode's bake too
     assert solver == "newton"
 

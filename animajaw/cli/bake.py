@@ -35,7 +35,8 @@ def register(sub) -> None:
 
     p = sub.add_parser("bake", help="bake the skin's rest state over the pose envelope into a fast model",
                        description=plain(__doc__), formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--face", help="your face mesh (OBJ/PLY/STL/VTK) instead of the default head")
+    p.add_argument("--face", help="your face mesh (OBJ/PLY/STL/VTK) instead of the default head "
+                   "(MakeHuman's), or 'procedural' for the procedural head at --nodes")
     p.add_argument("--regions", help="sidecar region file for --face (JSON or CSV)")
     p.add_argument("--nodes", type=integer(SKIN_NODES), default=BAKED_NODES,
                    help=f"skin nodes of the default head (default {BAKED_NODES}, the demo's; "
@@ -64,7 +65,6 @@ def run(args) -> int:
     from animajaw.bake.engine import run_bake
     from animajaw.errors import OptionError
     from animajaw.outputs import check_output
-    from animajaw.skin.face import Face
     from animajaw.skin.model import SkinModel
 
     if args.scheduler is not None and not ADDRESS.match(args.scheduler):
@@ -73,20 +73,20 @@ def run(args) -> int:
     if args.scheduler and args.workers is not None:
         raise OptionError("--workers", args.workers, "no --scheduler as well (the cluster behind "
                           "a scheduler has its own workers)")
-    if args.regions and not args.face:
+    from animajaw.skin.mesh_io import PROCEDURAL, choose_face
+
+    mesh = args.face if args.face != PROCEDURAL else None
+    if args.regions and not mesh:
         raise OptionError("--regions", args.regions, "--face as well (the regions of your mesh)")
     if args.out is not None and args.out.suffix != ".npz":
         raise OptionError("--out", str(args.out), "a file name ending in .npz")
-    if args.face:
+    if mesh:
         from animajaw.inputs import check_input
-        from animajaw.skin.mesh_io import load_face
 
-        check_input(args.face, "face mesh")
-        face = load_face(args.face, args.regions)
-    else:
-        face = Face.default(args.nodes)
+        check_input(mesh, "face mesh")
+    face = choose_face(args.face, args.nodes, regions_path=args.regions)
     out = cached_path(SkinModel(face, args.mode)) if args.cache else args.out
-    check_output(out, key="--cache" if args.cache else "--out", inputs=[args.face, args.regions])
+    check_output(out, key="--cache" if args.cache else "--out", inputs=[mesh, args.regions])
     result = run_bake(face, args.mode, out, samples=args.samples, scheduler=args.scheduler,
                       workers=args.workers, seed=args.seed, keep_samples=args.keep_samples)
     m = result.model

@@ -24,7 +24,6 @@ FRAMES = Range(1, 1_000_000, integer=True)
 MOTIONS = ("chewing", "swallowing")
 
 
-PROCEDURAL = "procedural"  # --face: the procedural head instead of a mesh file
 
 
 def register(sub) -> None:
@@ -103,6 +102,8 @@ def run(args) -> int:
     from animajaw.skin.model import SkinModel
     from animajaw.skin.results_io import save_npz, save_vtu_series
     from animajaw.skin.simulator import SkinSimulator
+
+    from animajaw.skin.mesh_io import PROCEDURAL
 
     procedural = args.face == PROCEDURAL
     inputs = [None if procedural else args.face, args.regions, args.bake]

@@ -23,7 +23,6 @@ import time
 import numpy as np
 
 from animajaw.kinematics.pose import JawPose
-from animajaw.skin.face import Face
 from animajaw.skin.model import SkinModel
 from animajaw.skin.simulator import SkinSimulator
 
@@ -81,17 +80,6 @@ def _ms(seconds: float) -> str:
     return f"{ms:9.3f}" if ms < 1.0 else f"{ms:9.1f}"
 
 
-def bench_face(which: str, n_nodes: int, params) -> Face:
-    """The face a skin benchmark runs on: "default", "procedural" or a mesh file."""
-    if which == "default":
-        return Face.default(n_nodes, params=params)
-    if which == "procedural":
-        return Face.procedural(n_nodes, params=params)
-    from animajaw.skin.mesh_io import load_face
-
-    return load_face(which, params=params)
-
-
 def _chewing_poses(n_frames: int) -> list[JawPose]:
     from animajaw.motions.chewing import chew
 
@@ -118,9 +106,10 @@ def _run(sim, poses, cap_s=None):
 
 def _bench_size(n_nodes, solvers, args, poses, say, bar):
     t0 = time.perf_counter()
+    from animajaw.skin.mesh_io import choose_face
     from animajaw.skin.params import SkinParams
 
-    model = SkinModel(bench_face(args.face, n_nodes, SkinParams(bend_modulus_n_m=args.bend_modulus)), "chewing")
+    model = SkinModel(choose_face(args.face, n_nodes, SkinParams(bend_modulus_n_m=args.bend_modulus)), "chewing")
     say(f"\n== {model.n_skin} skin nodes ({model.n_free} free), {len(model.network)} springs, "
           f"{len(poses)} chewing frames; setup {time.perf_counter() - t0:.2f} s")
     bar.set_description(f"{n_nodes} nodes: reference", refresh=True)

@@ -171,6 +171,21 @@ def read_regions(path, n_points: int) -> np.ndarray:
     return labels
 
 
+#: the ``--face`` value that names the procedural head instead of a mesh file
+PROCEDURAL = "procedural"
+
+
+def choose_face(spec: str | None, n_nodes: int, params: SkinParams | None = None,
+                regions_path=None) -> Face:
+    """The face a command runs on: ``spec`` None (or "default") for the default head at
+    ``n_nodes``, ``PROCEDURAL`` for the procedural head at ``n_nodes``, else a mesh file."""
+    if spec is None or spec == "default":
+        return Face.default(n_nodes, params=params)
+    if spec == PROCEDURAL:
+        return Face.procedural(n_nodes, params=params)
+    return load_face(spec, regions_path, params=params)
+
+
 def load_face(path, regions_path=None, params: SkinParams | None = None,
               n_nodes: int | None = None) -> Face:
     """A ``Face`` from a mesh file and its regions (point data or ``regions_path`` sidecar),
