@@ -570,12 +570,13 @@ def lining_parts(points: np.ndarray, pouch_quads: np.ndarray, contact: np.ndarra
     return out
 
 
-#: the closed lips' slit: the upper lip's edge is brought this far in front of the lower lip's
-#: (MakeHuman's lips part by 0.7-1.5 mm along their contact, a light seam on a closed mouth
-#: where the teeth showed through) and SLIT_OVERLAP_M below it, so that from the front no line
-#: of sight passes between the closed lips
-SLIT_GAP_M = 0.0002
-SLIT_OVERLAP_M = 0.0002
+#: the closed lips' slit: the upper lip's edge is brought SLIT_DEPTH_M in front of the lower
+#: lip's and SLIT_GAP_M above it (MakeHuman's lips part by 0.7-1.5 mm along their contact, a
+#: light seam on a closed mouth where the teeth showed through): from the front no line of sight
+#: passes between the closed lips, and the slit still runs round its loop the way the skin does
+#: (an upper edge below the lower one would turn the cap over the mouth inside out)
+SLIT_DEPTH_M = 0.0002
+SLIT_GAP_M = 0.00002
 
 
 def _nearest_on_polyline(p: np.ndarray, line: np.ndarray) -> np.ndarray:
@@ -590,11 +591,11 @@ def _nearest_on_polyline(p: np.ndarray, line: np.ndarray) -> np.ndarray:
 
 def close_slit(points: np.ndarray, upper: np.ndarray, lower: np.ndarray) -> np.ndarray:
     """Close the slit's two halves (corner to corner, corners shared): each inner node of a
-    half moves to the midway line between the halves, the upper half's ``SLIT_GAP_M`` in front
-    of the lower half's and ``SLIT_OVERLAP_M`` below it (as closed lips press together)."""
+    half moves to the midway line between the halves, the upper half's ``SLIT_DEPTH_M`` in
+    front of the lower half's and ``SLIT_GAP_M`` above it."""
     pts = points.copy()
-    offset = {True: np.array([0.0, -0.5 * SLIT_OVERLAP_M, 0.5 * SLIT_GAP_M]),
-              False: np.array([0.0, 0.5 * SLIT_OVERLAP_M, -0.5 * SLIT_GAP_M])}
+    offset = {True: np.array([0.0, 0.5 * SLIT_GAP_M, 0.5 * SLIT_DEPTH_M]),
+              False: np.array([0.0, -0.5 * SLIT_GAP_M, -0.5 * SLIT_DEPTH_M])}
     for _ in range(3):
         for this, other, is_upper in ((upper, lower, True), (lower, upper, False)):
             inner = this[1:-1]

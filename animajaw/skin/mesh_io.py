@@ -213,7 +213,10 @@ def _refined(points, tris, labels, n_nodes: int):
     corners = _slit_corners(points, tris, labels)
     fixed = np.zeros(len(points), dtype=bool)
     fixed[corners] = True
-    pts, tri, lab, _ = refine(points, tris, labels, level, fixed)
+    from animajaw.skin.face import boundary_vertices
+
+    slit = boundary_vertices(tris, len(points)) & np.isin(labels, (R.UPPER_LIP, R.LOWER_LIP))
+    pts, tri, lab, _ = refine(points, tris, labels, level, fixed, pinned=slit)
     return pts, tri, lab
 
 

@@ -91,7 +91,7 @@ class SkinParams:
     inner_depth_m: float = 0.006
     pretension_ratio: float = 0.8
     jaw_blend_radius_m: float = 0.05
-    lip_relief_full_m: float = 0.01
+    lip_relief_full_m: float = 0.02
     lip_relief_m: float = 0.02
     lip_tie_fraction: float = 0.5
     inner_smoothing_m: float = 0.01

@@ -92,17 +92,20 @@ _RANK = {6: 0, 0: 1, 4: 2, 1: 3, 5: 4, 2: 5, 3: 6}  # held, upper face, throat, 
 
 
 def refine(points: np.ndarray, triangles: np.ndarray, labels: np.ndarray, levels: int,
-           fixed: np.ndarray | None = None):
+           fixed: np.ndarray | None = None, pinned: np.ndarray | None = None):
     """``levels`` of Loop subdivision carrying region labels: (points, triangles, labels,
     fixed). A new vertex takes its edge's label where both ends agree, on a boundary edge the
     label of the end that is not ``fixed`` (the slit's corners, where the lips meet), else the
-    lower ranked (``_RANK``)."""
+    lower ranked (``_RANK``). ``fixed`` vertices keep their place, and so do ``pinned`` boundary
+    vertices and the new ones between two of them (a boundary kept as a polyline: the closed
+    slit's two sides, which smoothed each on its own would part between their vertices)."""
     pts, tri = np.asarray(points, dtype=float), np.asarray(triangles, dtype=np.int64)
     lab = np.asarray(labels, dtype=np.int64)
     fix = np.zeros(len(pts), dtype=bool) if fixed is None else np.asarray(fixed, dtype=bool)
+    pin = np.zeros(len(pts), dtype=bool) if pinned is None else np.asarray(pinned, dtype=bool)
     rank = np.vectorize(lambda c: _RANK.get(int(c), 1))
     for _ in range(levels):
-        sub = loop_subdivide(pts, tri, fixed=fix)
+        sub = loop_subdivide(pts, tri, fixed=fix | pin)
         a, b = sub.edges[:, 0], sub.edges[:, 1]
         la, lb = lab[a], lab[b]
         new = np.where(rank(la) <= rank(lb), la, lb)
@@ -111,6 +114,7 @@ def refine(points: np.ndarray, triangles: np.ndarray, labels: np.ndarray, levels
         new = np.where(on_b & fix[a] & ~fix[b], lb, new)
         new = np.where(on_b & fix[b] & ~fix[a], la, new)
         lab = np.concatenate([lab, new])
+        pin = np.concatenate([pin, on_b & pin[a] & pin[b]])
         fix = np.concatenate([fix, np.zeros(len(sub.edges), dtype=bool)])
         pts, tri = sub.points, sub.triangles
     return pts, tri, lab, fix
