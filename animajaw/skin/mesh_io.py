@@ -15,6 +15,7 @@ wrong units (a face is 0.1-0.6 m across; 100x more means millimetres).
 from __future__ import annotations
 
 import csv
+import json
 import warnings
 from functools import lru_cache
 from pathlib import Path
