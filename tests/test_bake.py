@@ -308,7 +308,7 @@ def test_bench_skin_prints_the_baked_skin_beside_newton(quick_bake, capsys):
 
     from animajaw.cli import main
 
-    code = main(["bench", "skin", "--sizes", str(NODES), "--solvers", "newton,baked", "--frames", "3",
+    code = main(["bench", "skin", "--face", "procedural", "--sizes", str(NODES), "--solvers", "newton,baked", "--frames", "3",
                  "--bake", str(quick_bake.path), "--held-out", "3", "--scene-fps", "0"])
     out = capsys.readouterr().out
     assert code == 0, out

@@ -47,11 +47,11 @@ def add_arguments(parser) -> None:
                         "30; 0 skips it)")
 
 
-def _bakes(sizes, files, bend_modulus) -> dict:
+def _bakes(sizes, files, bend_modulus, face_spec=None) -> dict:
     """{requested nodes: {mode: path}} from the files given, else the cache."""
     from animajaw.bake.cache import find_bake
     from animajaw.skin.bake_io import read_record
-    from animajaw.skin.face import Face
+    from animajaw.skin.mesh_io import choose_face
     from animajaw.skin.model import SkinModel
     from animajaw.skin.params import SkinParams
 
@@ -61,7 +61,7 @@ def _bakes(sizes, files, bend_modulus) -> dict:
         given[rec["nodes"]][rec["mode"]] = f
     out = {}
     for n in sizes:
-        face = Face.default(n, params=SkinParams(bend_modulus_n_m=bend_modulus))
+        face = choose_face(face_spec, n, SkinParams(bend_modulus_n_m=bend_modulus))
         out[n] = {}
         for mode in SkinMode:
             path = given.get(face.n_nodes, {}).get(mode) or find_bake(SkinModel(face, mode))
@@ -77,7 +77,7 @@ def run(args, say, progress=None) -> int:
         from animajaw.skin.params import SkinParams
 
         args.bend_modulus = SkinParams().bend_modulus_n_m
-    args.bakes = _bakes(sizes, args.bake, args.bend_modulus) if "baked" in solvers else {}
+    args.bakes = _bakes(sizes, args.bake, args.bend_modulus, args.face) if "baked" in solvers else {}
     code = skin_bench.run(args, say, progress)
     if "baked" in solvers:
         for n in sizes:
@@ -116,13 +116,13 @@ def _verdict(worst: float, mean: float) -> str:
 
 
 def _baked_report(n_nodes: int, args, say) -> None:
-    from animajaw.skin.face import Face
+    from animajaw.skin.mesh_io import choose_face
     from animajaw.skin.model import SkinModel
     from animajaw.skin.params import SkinParams
     from animajaw.skin.simulator import SkinSimulator
 
     bakes = args.bakes.get(n_nodes, {})
-    face = Face.default(n_nodes, params=SkinParams(bend_modulus_n_m=args.bend_modulus))
+    face = choose_face(args.face, n_nodes, SkinParams(bend_modulus_n_m=args.bend_modulus))
     say(f"\n== baked skin beside newton, {face.n_nodes} nodes")
     if not bakes:
         say(f"  no bake of this face (make one: animajaw bake --nodes {n_nodes} --mode open --cache; "

@@ -58,10 +58,7 @@ class SkinParams:
     lip_corner_fraction: fraction of the mouth half-width, from each corner, that gets them.
     inner_depth_m: the inner layer is the skin offset inwards by this depth.
     pretension_ratio: skin-skin rest length / initial length (1 = no pre-tension).
-    lip_relief_full_m: the skin within this distance of the lips carries no pre-tension (the
-        ring of the orbicularis oris: a slit in a tensioned sheet is pulled open, and a closed
-        mouth would settle with its lips apart).
-    lip_relief_m: distance beyond that over which the pre-tension ramps up to
+    lip_relief_m: distance over which the pre-tension ramps from none on the lips to
         ``pretension_ratio`` (see ``springs.pretension_ratios``); 0 for pre-tension everywhere.
     jaw_blend_radius_m: the skull's part of the face farther than this from the jaw regions is
         held to the skull (jaw weight 0); nearer, the weight blends (``regions.harmonic_jaw_weights``).
@@ -91,7 +88,6 @@ class SkinParams:
     inner_depth_m: float = 0.006
     pretension_ratio: float = 0.8
     jaw_blend_radius_m: float = 0.05
-    lip_relief_full_m: float = 0.02
     lip_relief_m: float = 0.02
     lip_tie_fraction: float = 0.5
     inner_smoothing_m: float = 0.01
@@ -112,8 +108,6 @@ class SkinParams:
             value = getattr(self, name)
             if not value > 0:
                 raise ValueError(f"SkinParams: {name} = {value!r}: expected a positive number")
-        if not self.lip_relief_full_m >= 0:
-            raise ValueError(f"SkinParams: lip_relief_full_m = {self.lip_relief_full_m!r}: expected a number >= 0")
         if not 0 < self.pretension_ratio <= 1:
             raise ValueError(
                 f"SkinParams: pretension_ratio = {self.pretension_ratio!r}: expected in (0, 1]"

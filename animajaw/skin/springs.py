@@ -101,18 +101,19 @@ def pretension_ratios(face) -> np.ndarray:
     """Rest length / initial length of each skin-skin spring (E,), in the order of ``face.edges``.
 
     ``params.pretension_ratio`` everywhere except around the mouth: the tension there would
-    pull the free edges of the slit apart (a closed mouth would settle open), so the skin within
-    ``params.lip_relief_full_m`` of the lips carries none and it ramps up to the full
-    pre-tension over the next ``params.lip_relief_m``. The tension then builds up where anchors
-    can hold it, and a closed mouth stays closed at rest.
+    pull the free edges of the slit apart (the lips settled 3.5 mm apart at rest against the
+    0.5 mm generated, measured at 5k nodes), so the lips carry none and it ramps up to the full
+    pre-tension over ``params.lip_relief_m`` around them. The tension then builds up where
+    anchors can hold it, and a closed mouth stays closed at rest.
     """
     p = face.params
-    lips = np.isin(face.labels, (R.UPPER_LIP, R.LOWER_LIP))
+    lips = np.isin(face.labels, (R.UPPER_LIP, R.LOWER_LIP)).astype(float)
     if p.lip_relief_m > 0 and lips.any():
-        dist, _ = cKDTree(face.points_m[lips]).query(face.points_m)
-        relief = np.clip(1.0 - (dist - p.lip_relief_full_m) / p.lip_relief_m, 0.0, 1.0)
+        adj = R.adjacency(face.n_nodes, face.edges)
+        relief = np.maximum(R.diffuse(lips, adj, p.lip_relief_m, face.median_edge_m), lips)
+        relief = np.clip(relief / max(relief.max(), 1e-12), 0.0, 1.0)
     else:
-        relief = lips.astype(float)
+        relief = np.zeros(face.n_nodes)
     edge_relief = np.maximum(relief[face.edges[:, 0]], relief[face.edges[:, 1]])
     return 1.0 - (1.0 - p.pretension_ratio) * (1.0 - edge_relief)
 
