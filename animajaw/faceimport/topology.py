@@ -148,3 +148,8 @@ def surface_distance(adj: sp.csr_matrix, points: np.ndarray, sources: np.ndarray
     length = np.linalg.norm(points[a.row] - points[a.col], axis=1)
     graph = sp.csr_matrix((length, (a.row, a.col)), shape=adj.shape)
     return dijkstra(graph, directed=False, indices=np.asarray(sources), min_only=True)
+
+
+def midline(points: np.ndarray, verts: np.ndarray, tol: float) -> np.ndarray:
+    """The vertices of ``verts`` within ``tol`` of the plane x = 0."""
+    return verts[np.abs(points[verts, 0]) <= tol]
