@@ -36,10 +36,12 @@ def _start_bus(tmp_path):
 
 def _start_run(tmp_path, device, telemetry):
     # a 400 ms watchdog: on a loaded machine (load 6-8 on 2 cores) the controller's own stalls
-    # reach 150 ms, and a 100 ms watchdog expired before the kill this test is about
+    # reach 150 ms, and a 100 ms watchdog expired before the kill this test is about; the SDK's
+    # 16 ms adapter latency for the reply timeouts: with 2 ms the starved bus process missed five
+    # replies in a row and the run ended (servo lost) before the bus was killed
     return subprocess.Popen(
         [sys.executable, "-m", "animajaw", "run", "--rig", "hinge-xm430", "--motion", "chew",
-         "--param", "cycles=60", "--port", device, "--baud", str(BAUD), "--latency-ms", "2",
+         "--param", "cycles=60", "--port", device, "--baud", str(BAUD), "--latency-ms", "16",
          "--configure", "--watchdog-ms", "400", "--telemetry", str(telemetry)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
