@@ -327,10 +327,17 @@ def test_link_never_replaces_an_existing_file(capsys, tmp_path):
     assert precious.read_text() == "recorded data"
 
 
-def test_faults_are_counted_printed_and_logged(start_bus, ph, tmp_path):
+def test_faults_are_counted_printed_and_logged(start_bus, ph, tmp_path, monkeypatch):
     """What the bus injected is said when it stops (each kind counted) and, with --fault-log,
     written one JSON line per event as it happens: the counts agree with the log."""
     import json
+
+    import dynamixel_sdk.port_handler
+
+    # every timeout here must be a dropped reply, not a late one: the SDK's reply timeout is
+    # twice its module's latency timer plus 2 ms, 34 ms, which a starved bus process missed
+    # under load 7 on the 2 cores (a late reply counted as a drop)
+    monkeypatch.setattr(dynamixel_sdk.port_handler, "LATENCY_TIMER", 100)
 
     log = tmp_path / "faults.jsonl"
     server = start_bus("--faults", "drop=0.5,mute=2,seed=3", "--fault-log", str(log))
