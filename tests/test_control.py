@@ -437,3 +437,18 @@ def test_the_stop_retries_a_write_whose_reply_was_lost(tmp_path):
             assert servo.table.get("bus_watchdog") == 0 and servo.table.get("torque_enable") == 0
         else:
             assert "not applied to all" in end.stop_policy and "bus_watchdog" in end.stop_policy
+
+
+def test_a_servo_that_never_answers_is_the_wrong_bus_not_a_fault(tmp_path):
+    """A rig servo silent at start (wrong ID, baud or wiring) is a rig/bus mismatch: exit 5
+    (EXIT_STARTUP, as the README says), naming the servo, its joint and how to find what the
+    bus holds; it was exit 3 (a fault) with the SDK's words alone."""
+    rig = load_rig("full-6dof")
+    setup = prepare(rig, virtual=True, virtual_time=True, faults=parse_fault_spec("mute=2"),
+                    telemetry_path=tmp_path / "t.jsonl", sync_telemetry=False)
+    result = run_setup(setup, build("chew", ["cycles=1"], None))
+    joint = next(j.name for j in rig.joints if j.servo.servo_id == 2)
+    assert result.exit_code == EXIT_STARTUP, result.message
+    assert "servo 2" in result.message and f"joint {joint}" in result.message
+    assert "animajaw scan" in result.message
+    assert not result.telemetry_kept and list(tmp_path.iterdir()) == []

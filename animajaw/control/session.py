@@ -103,7 +103,15 @@ class RigSession:
     def check_servos(self) -> None:
         for joint in self.rig.joints:
             spec = joint.servo
-            model, firmware = _retry(self.bus.ping, spec.servo_id)
+            try:
+                model, firmware = _retry(self.bus.ping, spec.servo_id)
+            except CommError as exc:
+                if isinstance(exc, (ServoError, PortError)):
+                    raise
+                # no reply to any try: not the bus the rig file describes (ID, baud, wiring)
+                raise StartupError(f"{exc}: rig {self.rig.name} expects servo {spec.servo_id} "
+                                   f"({spec.profile.name}) for joint {joint.name}; animajaw scan "
+                                   "lists the servos a port has") from None
             if model != spec.profile.model_number:
                 raise StartupError(
                     f"servo {spec.servo_id}: model number {model} answers, but rig {self.rig.name} "
