@@ -27,5 +27,6 @@ def run(args) -> int:
         print("files (keyframes .toml, Rhubarb .tsv/.json, scenes):")
         for f in files:
             print(f"    {f.relative_to(sim)}")
-    print("also: any WAV file (speech from audio), a Rhubarb TSV/JSON file, a scene file")
+    print("also: any WAV file (speech from audio), a Rhubarb TSV/JSON file, a scene file; and for "
+          "animajaw run, mic: the jaw from a live microphone")
     return 0

@@ -21,7 +21,8 @@ log = logging.getLogger(__name__)
 def add_run_arguments(p) -> None:
     p.add_argument("--rig", required=True, help="rig name in sim/rigs or a rig file")
     p.add_argument("--motion", default="scene", help="motion name, motion/trajectory file, WAV or "
-                   "Rhubarb file, or scene (default: the default scene)")
+                   "Rhubarb file, scene (default: the default scene), or mic: the jaw from a live "
+                   "microphone (--param duration_s=S, default 60)")
     p.add_argument("--param", action="append", default=[], metavar="K=V", help="motion parameter")
     where = p.add_mutually_exclusive_group(required=True)
     where.add_argument("--port", help="serial port of the rig (e.g. /dev/ttyUSB0, socket://host:port)")
@@ -89,6 +90,7 @@ def check(args, *, telemetry: bool = True):
     the telemetry file. Returns (rig, trajectory, faults)."""
     from pathlib import Path
 
+    from animajaw.control.mic import MIC, mic_motion
     from animajaw.control.runner import default_telemetry_path
     from animajaw.emulator import parse_fault_spec
     from animajaw.kinematics.rigfile import load_rig
@@ -116,7 +118,12 @@ def check(args, *, telemetry: bool = True):
     faults = parse_fault_spec(args.faults) if args.faults else None
     if faults is not None:
         faults.check_servos(j.servo.servo_id for j in rig.joints)
-    trajectory = load_motion(args.motion, args.param, None)
+    if args.motion == MIC:
+        if args.virtual_time:
+            raise OptionError("--virtual-time", True, "real time with --motion mic (a live voice)")
+        trajectory = mic_motion(args.param)
+    else:
+        trajectory = load_motion(args.motion, args.param, None)
     if args.audio_offset_ms and audio_of(trajectory.meta) is None:
         raise OptionError("--audio-offset-ms", args.audio_offset_ms, "a motion with a voice (a WAV, "
                           "or a Rhubarb track with its WAV beside it)")
@@ -160,9 +167,12 @@ def start(args, checked=None):
     return setup, trajectory
 
 
-def execute(setup, trajectory, *, quiet: bool = False, on_tick=None, voice=None):
+def execute(setup, trajectory, *, quiet: bool = False, on_tick=None, voice=None, live_input=None):
     """Run with signal handling and a progress bar; returns the RunResult. ``voice``: a
-    :class:`~animajaw.control.voice.Voice` played with the motion (closed at the end)."""
+    :class:`~animajaw.control.voice.Voice` played with the motion (closed at the end);
+    ``live_input``: the AudioInput a LiveSpeech motion listens to (started with the loop)."""
+    from animajaw.control.mic import MicLatency
+
     from tqdm import tqdm
 
     from animajaw.control.runner import run_setup
@@ -179,15 +189,24 @@ def execute(setup, trajectory, *, quiet: bool = False, on_tick=None, voice=None)
         if on_tick is not None:
             on_tick(record)
 
-    kw = {}
+    kw, collectors, starts = {}, {}, []
     if voice is not None:
-        kw = dict(on_start=voice.start, audio=voice.record, voice=voice.sync)
+        kw["audio"] = voice.record
+        collectors["voice"] = voice.sync
+        starts.append(voice.start)
+    if live_input is not None:
+        collectors["mic_latency"] = MicLatency(trajectory)
+        starts.append(lambda _zero: trajectory.start(live_input))
+    if starts:
+        kw.update(on_start=lambda zero: [start(zero) for start in starts], collectors=collectors)
     try:
         return run_setup(setup, trajectory, stop_requested=lambda: stopper.requested, on_tick=tick, **kw)
     finally:
         bar.close()
         if voice is not None:
             voice.close()
+        if live_input is not None:
+            trajectory.stop()
 
 
 def voice_of(args, trajectory, who: str, open_output=None):
@@ -206,7 +225,7 @@ def report(setup, result) -> int:
     """The run's summary: every count (overruns, skipped ticks, stale reads, retries, injected
     faults; :meth:`TickCounts.words`, the same numbers as the end record and the plot)."""
     from animajaw.control.records import TickCounts
-    from animajaw.control import voicesync
+    from animajaw.control import mic, voicesync
     from animajaw.control.tracking import Tracking, words
 
     stats = result.stats
@@ -227,17 +246,21 @@ def report(setup, result) -> int:
         print(f"run ended early: {summary}; {where}")
     if tracking:
         print(tracking)
-    voice = voicesync.words(stats.get("voice"))
-    if voice:
-        print(voice)
+    for line in (voicesync.words(stats.get("voice")), mic.words(stats.get("mic_latency"))):
+        if line:
+            print(line)
     if result.exit_code != 0:
         print(f"animajaw run: {result.message}; {where}", file=sys.stderr)
     return result.exit_code
 
 
 def run(args) -> int:
+    from animajaw.control.mic import MIC, open_mic
+
     checked = check(args)
-    voice = voice_of(args, checked[1], "animajaw run")  # before anything is written: it reads the clip
+    # before anything is written: the voice's clip is read, the live input found
+    voice = voice_of(args, checked[1], "animajaw run")
+    live_input = open_mic() if args.motion == MIC else None
     try:
         setup, trajectory = start(args, checked)
     except BaseException:
@@ -253,7 +276,7 @@ def run(args) -> int:
         if viewer is None:
             print("animajaw run: no display for --window (DISPLAY is not set; try xvfb-run -a, or "
                   "animajaw render afterwards)", file=sys.stderr)
-    result = execute(setup, trajectory, voice=voice)
+    result = execute(setup, trajectory, voice=voice, live_input=live_input)
     code = report(setup, result)
     finish_viewer(viewer, "animajaw run", keep=args.keep_window)
     return code

@@ -35,6 +35,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, field
+from typing import Protocol
 
 from animajaw.control.records import (FaultKind, TickCounts, TickFault, TickRecord, is_overrun,
                                      pose_or_none)
@@ -61,6 +62,15 @@ def feed_forward_leads(rig, period_s: float) -> dict[str, float]:
     average it stands for the pose half a tick after it was sent). Joints whose rig file gives
     no response are not in it (commanded at the tick's own time)."""
     return {j.name: j.lead_s + period_s / 2 for j in rig.joints if j.lead_s is not None}
+
+
+class TickCollector(Protocol):
+    """Something a run measures from its tick records: fed each record as it is written."""
+
+    def add(self, record: TickRecord) -> None: ...
+
+    def result(self):
+        """What it measured (JSON-able), for the end record."""
 
 
 class LoopStop(AnimajawError):
@@ -99,7 +109,9 @@ class LoopStats:
     max_late_s: float = 0.0
     stale_by_servo: dict = field(default_factory=dict)
     tracking: TrackingStats | None = None  # read-back against wanted, fed like ``counts``
-    voice: object | None = None  # a VoiceSync when the run plays a voice, fed like ``counts``
+    # what else the run measures tick by tick (the voice's offset, a live input's latency):
+    # name -> TickCollector, fed like ``counts``, its result in the end record under its name
+    collectors: dict = field(default_factory=dict)
 
     ticks = property(lambda self: self.counts.ticks)
     overruns = property(lambda self: self.counts.overruns)
@@ -108,11 +120,11 @@ class LoopStats:
     retries = property(lambda self: self.counts.retries)
 
     def as_dict(self) -> dict:
-        out = {k: v for k, v in vars(self).items() if k not in ("counts", "tracking", "voice")}
+        out = {k: v for k, v in vars(self).items() if k not in ("counts", "tracking", "collectors")}
         if self.tracking is not None:
             out["tracking"] = [t.to_json() for t in self.tracking.result()]
-        if self.voice is not None:
-            out["voice"] = self.voice.result()
+        for name, collector in self.collectors.items():
+            out[name] = collector.result()
         return {**self.counts.as_dict(), **out}
 
 
@@ -121,7 +133,7 @@ class ControlLoop:
 
     def __init__(self, rig, bus, trajectory, clock, telemetry, config: LoopConfig | None = None,
                  *, stop_requested=lambda: False, on_tick=None, fault_events=None, on_start=None,
-                 voice=None):
+                 collectors=None):
         self.rig = rig
         self.bus = bus
         self.trajectory = trajectory
@@ -136,7 +148,7 @@ class ControlLoop:
         # a virtual bus's injected faults, logged into the tick in which they happened
         self.fault_events = fault_events
         self._faults_logged = 0
-        self.stats = LoopStats(tracking=TrackingStats.of_rig(rig), voice=voice)
+        self.stats = LoopStats(tracking=TrackingStats.of_rig(rig), collectors=dict(collectors or {}))
         self._joint_by_servo = {j.servo.servo_id: j for j in rig.joints}
         self._last_ticks: dict[int, int] = {}
         self._stale_run: dict[int, int] = dict.fromkeys(self._joint_by_servo, 0)
@@ -360,8 +372,8 @@ class ControlLoop:
         self.telemetry.write(record)
         self.stats.counts.add(record, self.config.period_s)
         self.stats.tracking.add(record)
-        if self.stats.voice is not None:
-            self.stats.voice.add(record)
+        for collector in self.stats.collectors.values():
+            collector.add(record)
         if self.on_tick is not None:
             self.on_tick(record)
 

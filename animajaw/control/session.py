@@ -197,7 +197,7 @@ class RigSession:
 
     # -- the whole run ---------------------------------------------------------------------
     def run(self, trajectory, *, stop_requested=lambda: False, on_tick=None,
-            virtual: bool | None = None, fault_events=None, on_start=None, audio=None, voice=None) -> RunResult:
+            virtual: bool | None = None, fault_events=None, on_start=None, audio=None, collectors=None) -> RunResult:
         self._fault_events = fault_events
         self.telemetry.write(self._header(trajectory, virtual, audio))
         result = None
@@ -214,7 +214,8 @@ class RigSession:
                                                watchdog_s=self._watchdog_s(),
                                                feed_forward=self.options.feed_forward),
                                     stop_requested=stop_requested, on_tick=on_tick,
-                                    fault_events=fault_events, on_start=on_start, voice=voice)
+                                    fault_events=fault_events, on_start=on_start,
+                                    collectors=collectors)
             self.loop.ready(start_pose)
             self.arm()
             _event(self.telemetry, self.clock.now_s(), "start", blend_s=planned.duration_s - trajectory.duration_s)

@@ -8,6 +8,12 @@ run). :class:`SoundDeviceSink` plays it through PortAudio, each block filled by
 the output's own latency does not shift the voice. :func:`open_output` gives one, or raises
 :class:`AudioUnavailable` (no PortAudio library, no output device) for the caller to say so in
 one line and go on. Tests hand the run a recording sink of their own instead.
+
+Sound input (``animajaw run --motion mic``): an :class:`AudioInput` hands each block it captures
+to a callback with the loop clock's time its newest sample reached the ADC.
+:class:`SoundDeviceInput` records the default input; :class:`SampleInput` streams samples
+(a WAV) at their own pace on a thread, through the same callback: what the tests use, since no
+machine here has a microphone. :func:`open_input` gives the former or raises AudioUnavailable.
 """
 
 from __future__ import annotations
@@ -98,6 +104,103 @@ class SoundDeviceSink:
             except Exception as exc:  # noqa: BLE001 - the device may be gone; nothing to save
                 log.info("closing the audio output: %s", exc)
             self._stream = None
+
+
+class AudioInput(Protocol):
+    """A live sound source: ``start(on_block)`` calls ``on_block(samples (N,), clock_s)`` for
+    every block, ``clock_s`` the loop clock's time of its newest sample; ``stop()`` ends it."""
+
+    sample_rate_hz: float
+
+    def start(self, on_block) -> None: ...
+
+    def stop(self) -> None: ...
+
+
+class SoundDeviceInput:
+    """The default input device through sounddevice, its blocks stamped on ``time.monotonic``
+    (the stream's ADC time of the block's first sample, plus the block)."""
+
+    def __init__(self, sample_rate_hz: float, block_frames: int):
+        self.sample_rate_hz = float(sample_rate_hz)
+        self.block_frames = int(block_frames)
+        self._stream = None
+
+    def start(self, on_block) -> None:
+        sd = _sounddevice()
+        rate = self.sample_rate_hz
+
+        def callback(indata, frames, time_info, status):
+            adc = time_info.inputBufferAdcTime or time_info.currentTime
+            on_block(indata[:, 0].copy(), adc + offset + (frames - 1) / rate)
+
+        try:
+            self._stream = sd.InputStream(samplerate=rate, channels=1, dtype="float32",
+                                          blocksize=self.block_frames, callback=callback)
+            offset = time.monotonic() - self._stream.time
+            self._stream.start()
+        except Exception as exc:  # noqa: BLE001 - PortAudioError, ValueError for a bad device
+            self._stream = None
+            raise AudioUnavailable(f"no audio input ({' '.join(str(exc).split())})") from None
+
+    def stop(self) -> None:
+        if self._stream is not None:
+            try:
+                self._stream.stop()
+                self._stream.close()
+            except Exception as exc:  # noqa: BLE001 - the device may be gone
+                log.info("closing the audio input: %s", exc)
+            self._stream = None
+
+
+class SampleInput:
+    """``samples`` streamed as a live input: block ``i`` is handed over when its newest sample
+    is due (``clock`` seconds from ``start``), stamped with that time. Silence after the end."""
+
+    def __init__(self, samples: np.ndarray, sample_rate_hz: float, block_frames: int,
+                 clock=time.monotonic):
+        x = np.asarray(samples, dtype=np.float32)
+        self._x = x.mean(axis=1) if x.ndim == 2 else x
+        self.sample_rate_hz = float(sample_rate_hz)
+        self.block_frames = int(block_frames)
+        self._clock = clock
+        self._stop = threading.Event()
+        self._thread = None
+
+    def start(self, on_block) -> None:
+        t0 = self._clock()
+        n, rate = self.block_frames, self.sample_rate_hz
+
+        def feed():
+            i = 0
+            while not self._stop.is_set():
+                due = t0 + ((i + 1) * n - 1) / rate
+                wait = due - self._clock()
+                if wait > 0 and self._stop.wait(wait):
+                    return
+                block = self._x[i * n:(i + 1) * n]
+                if block.size < n:
+                    block = np.concatenate([block, np.zeros(n - block.size, np.float32)])
+                on_block(block, due)
+                i += 1
+
+        self._thread = threading.Thread(target=feed, name="animajaw-sample-input", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+
+
+def open_input(sample_rate_hz: float, block_frames: int) -> AudioInput:
+    """The default input device, not started; AudioUnavailable if there is none."""
+    sd = _sounddevice()
+    try:
+        sd.query_devices(kind="input")
+    except Exception as exc:  # noqa: BLE001 - PortAudioError: no default input device
+        raise AudioUnavailable(f"no audio input device ({' '.join(str(exc).split())})") from None
+    return SoundDeviceInput(sample_rate_hz, block_frames)
 
 
 def _sounddevice():

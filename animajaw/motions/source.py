@@ -62,10 +62,10 @@ def load_motion(motion: str, params=(), rate_hz: float | None = None):
     if suffix == ".wav":
         samples, fs = motionfiles.read_wav(path)
         return motionfiles.with_audio(speech_from_audio(samples, fs, rate_hz=rate_hz or SPEECH_RATE_HZ,
-                                            **_speech_params(params, AUDIO_PARAMS, "speech from audio")),
+                                            **speech_params(params, AUDIO_PARAMS, "speech from audio")),
                           path)
     if suffix in (".tsv", ".txt") or (suffix == ".json" and _is_rhubarb_json(path)):
-        kw = _speech_params(params, CUE_PARAMS, "lip sync")
+        kw = speech_params(params, CUE_PARAMS, "lip sync")
         traj = speech_from_cues(motionfiles.load_rhubarb(path), rate_hz=rate_hz or SPEECH_RATE_HZ, **kw)
         wav = _rhubarb_sound(path)
         return motionfiles.with_audio(traj, wav) if wav is not None else traj
@@ -101,7 +101,7 @@ def _is_rhubarb_json(path) -> bool:
     return "mouthCues" in text or '"format"' not in text
 
 
-def _speech_params(pairs, ranges: dict, what: str) -> dict:
+def speech_params(pairs, ranges: dict, what: str) -> dict:
     """``["k=v", ...]`` -> {k: float}, each k one of ``ranges`` and its value in range."""
     out = {}
     for pair in pairs:

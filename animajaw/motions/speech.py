@@ -68,10 +68,20 @@ class MouthCue:
     shape: str
 
 
+#: The envelope's defaults, shared by the offline envelope and the live one
+#: (:mod:`animajaw.motions.speech_stream`): the speech band, Hz; the gate's thresholds, dB below
+#: the loudest frame; the smoothing's attack and release, s.
+SPEECH_BAND_HZ = (400.0, 2500.0)
+GATE_OPEN_DB, GATE_CLOSE_DB = -30.0, -36.0
+ATTACK_S, RELEASE_S = 0.015, 0.06
+#: The envelope's RMS window, s (its hop is the rate's period).
+WINDOW_S = 0.020
+
+
 def speech_envelope(samples: np.ndarray, sample_rate_hz: float, rate_hz: float = SPEECH_RATE_HZ,
-                    band_hz: tuple[float, float] = (400.0, 2500.0), gate_open_db: float = -30.0,
-                    gate_close_db: float = -36.0, attack_s: float = 0.015,
-                    release_s: float = 0.06, lookahead_s: float = 0.05) -> tuple:
+                    band_hz: tuple[float, float] = SPEECH_BAND_HZ, gate_open_db: float = GATE_OPEN_DB,
+                    gate_close_db: float = GATE_CLOSE_DB, attack_s: float = ATTACK_S,
+                    release_s: float = RELEASE_S, lookahead_s: float = 0.05) -> tuple:
     """Steps 1-6: (t_s (M,), level (M,) in [0, 1], gate open (M,) bool).
 
     samples: (N,) or (N, channels) audio, any scale. Raises ValueError for a sample rate too
@@ -89,7 +99,7 @@ def speech_envelope(samples: np.ndarray, sample_rate_hz: float, rate_hz: float =
     sos = signal.butter(4, band_hz, btype="bandpass", fs=sample_rate_hz, output="sos")
     y = signal.sosfiltfilt(sos, x) if x.size > 60 else signal.sosfilt(sos, x)
     hop = sample_rate_hz / rate_hz
-    win = max(1, int(round(0.020 * sample_rate_hz)))
+    win = max(1, int(round(WINDOW_S * sample_rate_hz)))
     n_frames = int(math.floor(x.size / hop)) + 1
     centres = (np.arange(n_frames) * hop).astype(int)
     power = np.concatenate([[0.0], np.cumsum(y * y)])
