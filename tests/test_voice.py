@@ -111,9 +111,17 @@ def test_the_sounddevice_sink_fills_blocks_for_their_dac_time():
     assert out[:, 0].tolist() == [0, 0, 0, 1, 2, 3, 4, 5]
 
 
-def test_a_wav_motion_names_its_voice_and_a_scene_places_it(clip):
+def test_a_wav_motion_names_its_voice_and_a_scene_places_it(clip, tmp_path):
     traj = load_motion(str(clip))
     assert audio_of(traj.meta) == AudioTrack(str(clip.resolve()), 0.0)
+    (tmp_path / "scenes").mkdir()
+    scene = tmp_path / "scenes" / "s.toml"
+    scene.write_text('[[steps]]\nmotion = "eat"\n\n[[steps]]\naudio = "../voice.wav"\n')
+    spoken = load_motion(str(scene))
+    (_, eat_start, eat_end, _), (name, start, _, _) = spoken.meta["parts"]
+    assert name == "speech" and start > eat_end > eat_start
+    # the voice starts where its step does (the speech motion's time 0 is the clip's)
+    assert audio_of(spoken.meta) == AudioTrack(str(clip.resolve()), start)
 
 
 def test_the_voice_starts_at_the_motions_time_zero_on_the_loop_clock(tmp_path, clip, sink_log, capsys):
