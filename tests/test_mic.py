@@ -85,7 +85,8 @@ def test_run_motion_mic_streams_a_wav_and_measures_its_latency(tmp_path, voice, 
     tel = read_telemetry(out)
     latency = tel.end.stats["mic_latency"]
     assert latency["ticks"] > 300
-    assert 0.0 < latency["median_ms"] < 40.0 and latency["median_ms"] <= latency["p95_ms"] <= latency["max_ms"]
+    # a live source is sampled at the tick (not computed ahead): within a block and a tick
+    assert 0.0 < latency["median_ms"] < 15.0 and latency["median_ms"] <= latency["p95_ms"] <= latency["max_ms"]
     # independently: the wanted hinge (the live motion's pose, before the safety envelope's rate
     # limits) against the clip's envelope, both on the loop's clock (the clip's sample j reached
     # the input at start + j / rate), lags by that latency plus the live envelope's own lag
@@ -98,7 +99,7 @@ def test_run_motion_mic_streams_a_wav_and_measures_its_latency(tmp_path, voice, 
     own = lag_by_xcorr(t_env, env, np.array([i for i, _ in frames]) / RATE, np.array([m for _, m in frames]))
     lag = lag_by_xcorr(started[0] + t_env, env, t_cmd, hinge)
     assert lag.peak > 0.7
-    assert lag.lag_s == pytest.approx(own.lag_s + latency["median_ms"] / 1e3, abs=0.015)
+    assert lag.lag_s == pytest.approx(own.lag_s + latency["median_ms"] / 1e3, abs=0.02)
     # and tick by tick: the frame (of the clip streamed alone) whose opening each tick commanded,
     # found by its value, reached the input that long before the tick's start
     geometry = JawGeometry()

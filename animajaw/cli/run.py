@@ -154,12 +154,14 @@ def port_latency(port: str, given: float | None, who: str) -> float:
 def start(args, checked=None):
     """Build the run from the arguments: (setup, trajectory). ``checked``: what :func:`check`
     returned, when the caller checked the arguments first."""
+    from animajaw.control.mic import LiveSpeech
     from animajaw.control.runner import prepare
     from animajaw.control.session import RunOptions
 
     rig, trajectory, faults = checked or check(args)
     options = RunOptions(rate_hz=args.rate, stop_policy=args.stop, configure=args.configure,
-                         watchdog_ms=args.watchdog_ms, feed_forward=args.feed_forward)
+                         watchdog_ms=args.watchdog_ms, feed_forward=args.feed_forward,
+                         compute_ahead=not isinstance(trajectory, LiveSpeech))
     setup = prepare(rig, port=args.port, baud_bps=args.baud, virtual=args.virtual,
                     virtual_time=args.virtual_time, faults=faults, telemetry_path=args.telemetry,
                     overwrite=args.overwrite, sync_telemetry=not args.virtual_time,

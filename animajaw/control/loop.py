@@ -88,6 +88,9 @@ class LoopConfig:
     read_budget: float = 0.8  # fraction of the period the read-back (with retries) may use
     watchdog_s: float = 0.0  # the servos' bus watchdog (0: not armed)
     feed_forward: bool = True  # command ahead by each joint's lead, where the rig gives one
+    # compute a tick's command before its deadline (the trajectory at the tick's own time is
+    # known in advance); off for a live source, whose newest input is what a tick should send
+    compute_ahead: bool = True
 
     @property
     def period_s(self) -> float:
@@ -203,7 +206,8 @@ class ControlLoop:
                     # command (the trajectory is sampled at the tick's own time, so computing
                     # it early gives the same command), so the next tick starts by sending it
                     self._flush()
-                    self._prepare(next_k)
+                    if cfg.compute_ahead:
+                        self._prepare(next_k)
                 k = next_k
             return self.stats
         finally:
@@ -357,7 +361,8 @@ class ControlLoop:
         end_s = self._wait_s + self._rest_s
         late = end_s - (self._t0 + (k + 1) * period)
         next_k = k + 1 if late <= 0 else int(math.floor((end_s - self._t0) / period)) + 1
-        self._prepare(next_k)
+        if self.config.compute_ahead:
+            self._prepare(next_k)
 
     def _flush(self) -> None:
         """Finish the last tick: forward kinematics of its read-back, its telemetry record (one

@@ -58,6 +58,10 @@ class LiveSpeech:
     def meta(self) -> dict:
         return {"motion": MIC, "blend_in_s": self.blend_s}
 
+    def parts(self) -> tuple:
+        """A live voice has no named parts."""
+        return ()
+
     def blend_from(self, start: JawPose) -> "LiveSpeech":
         """Blend from ``start`` to the closed jaw first (as a trajectory does), then live."""
         rest = Trajectory.from_values([0.0], [self._pose_values(0.0)])

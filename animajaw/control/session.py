@@ -49,6 +49,7 @@ class RunOptions:
     watchdog_ms: int = DEFAULT_WATCHDOG_MS
     lost_after_ticks: int = LOST_AFTER_TICKS
     feed_forward: bool = True  # command each joint ahead by its lead (where the rig gives one)
+    compute_ahead: bool = True  # off for a live source (LoopConfig.compute_ahead)
 
     def __post_init__(self):
         if self.stop_policy not in tuple(StopPolicy):
@@ -212,7 +213,8 @@ class RigSession:
             self.loop = ControlLoop(self.rig, self.bus, planned, self.clock, self.telemetry,
                                     LoopConfig(self.options.rate_hz, self.options.lost_after_ticks,
                                                watchdog_s=self._watchdog_s(),
-                                               feed_forward=self.options.feed_forward),
+                                               feed_forward=self.options.feed_forward,
+                                               compute_ahead=self.options.compute_ahead),
                                     stop_requested=stop_requested, on_tick=on_tick,
                                     fault_events=fault_events, on_start=on_start,
                                     collectors=collectors)
