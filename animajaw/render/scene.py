@@ -22,6 +22,7 @@ import numpy as np
 
 from animajaw.kinematics.pose import hinge_rotation
 from animajaw.render import backend
+from animajaw.render.mouth import MouthInside
 from animajaw.render.skinstream import SkinState
 
 SKIN_RGB = (0.87, 0.66, 0.55)
@@ -52,17 +53,6 @@ CAMERAS = tuple(CAMERA_DIRECTIONS)
 VIEW_ANGLE_DEG = 30.0
 #: the skin's bounding sphere fills this fraction of the view's height
 FRAME_FILL = 0.9
-MOUTH_RGB = (0.20, 0.06, 0.07)
-LINING_RADIUS_M = 0.12  # around the mouth centre: what can be seen through an open mouth
-LINING_DEPTH_M = 0.0005
-#: the lips' inner faces, drawn back from the slit's edges: this deep (behind the edge, -z) and
-#: reaching past the midway line to the other lip by LIP_FACE_REACH_M while the lips are less
-#: than LIP_FACE_OPEN_M apart, so that a closed mouth shows lip, not the teeth, between them (the
-#: pre-tensioned skin settles with its lips up to 1.5 mm apart); apart, they go straight back
-LIP_FACE_DEPTH_M = 0.003
-LIP_FACE_REACH_M = 0.0004
-LIP_FACE_OPEN_M = 0.003
-LIP_FACE_RGB = (0.55, 0.25, 0.26)
 ANTI_ALIASING = ("msaa", "fxaa", "ssaa", "none")
 
 
@@ -195,8 +185,8 @@ class _View:
         else:
             self.skin.point_data["rgb"] = self._skin_colours(face)
             self.actor = plotter.add_mesh(self.skin, scalars="rgb", rgb=True, **material)
-        self._add_lining(plotter, pv, face, rest, opacity)
-        self._add_lip_faces(plotter, pv, face, rest)
+        self.mouth = MouthInside(plotter, pv, face, rest.skin_m, self.triangles,
+                                 self.skin.point_data["Normals"])
         self.bones = {}
         self.part_actors = []  # (actor, shown in x-ray: True only then, False never, None always)
         self._normals = {}
@@ -232,75 +222,12 @@ class _View:
         rgb = (1 - w) * np.array(SKIN_RGB) + w * np.array(LIP_RGB)
         return np.round(255 * rgb).astype(np.uint8)
 
-    def _add_lining(self, plotter, pv, face, rest, opacity) -> None:
-        """The inside of the skin around the mouth, drawn dark: the skin's triangles near the
-        mouth, offset inwards by LINING_DEPTH_M, wound the other way and back-face culled,
-        so they show only from inside the head (through the open mouth). (VTK's back-face
-        property cannot do this: colour scalars override it.)"""
-        centroid = rest.skin_m[self.triangles].mean(axis=1)
-        near = np.linalg.norm(centroid - face.mouth_centre_m, axis=1) < LINING_RADIUS_M
-        tri = self.triangles[near]
-        self.lining_nodes = np.unique(tri)
-        local = np.searchsorted(self.lining_nodes, tri)[:, ::-1]
-        self.lining = pv.PolyData(self._lining_points(rest.skin_m, self.skin.point_data["Normals"]),
-                                  _faces(local))
-        actor = plotter.add_mesh(self.lining, color=MOUTH_RGB, ambient=0.35, diffuse=0.5,
-                                 specular=0.0)
-        actor.prop.culling = "back"
-        self.lining_actor = actor
-
-    def _add_lip_faces(self, plotter, pv, face, rest) -> None:
-        """The lips' inner faces: a strip along each side of the slit from its edge back into
-        the mouth (``_lip_face_points``), lip-coloured and lit from both sides."""
-        half = np.concatenate([self.triangles[:, [0, 1]], self.triangles[:, [1, 2]],
-                               self.triangles[:, [2, 0]]])
-        key, count = np.unique(np.sort(half, axis=1), axis=0, return_counts=True)
-        edge = key[count == 1]
-        lips = np.zeros(len(rest.skin_m), dtype=bool)
-        lips[np.asarray(face.lip_pairs).ravel()] = True
-        edge = edge[lips[edge[:, 0]] & lips[edge[:, 1]]]  # the slit's edges
-        self.slit_nodes = np.unique(edge)
-        k = len(self.slit_nodes)
-        # each slit node faces its nearest node on the other side (the corners, shared, none)
-        partner = self.slit_nodes.copy()
-        for a, b in np.asarray(face.lip_pairs):
-            for i, j in ((a, b), (b, a)):
-                here = np.searchsorted(self.slit_nodes, i)
-                now = partner[here]
-                if now == i or (np.linalg.norm(rest.skin_m[j] - rest.skin_m[i])
-                                < np.linalg.norm(rest.skin_m[now] - rest.skin_m[i])):
-                    partner[here] = j
-        self.slit_partner = partner
-        local = np.searchsorted(self.slit_nodes, edge)
-        quads = np.column_stack([local[:, 0], local[:, 1], local[:, 1] + k, local[:, 0] + k])
-        cells = np.column_stack([np.full(len(quads), 4), quads]).ravel()
-        self.lip_faces = pv.PolyData(self._lip_face_points(rest.skin_m), cells)
-        self.lip_faces_actor = plotter.add_mesh(self.lip_faces, color=LIP_FACE_RGB, ambient=0.3,
-                                                diffuse=0.6, specular=0.05)
-
-    def _lip_face_points(self, skin_m) -> np.ndarray:
-        """(2k, 3): the slit's nodes, then each one's inner-face point: LIP_FACE_DEPTH_M back
-        and, while the lips are nearly closed, half their distance plus LIP_FACE_REACH_M
-        towards the node facing it (nothing once they are LIP_FACE_OPEN_M apart)."""
-        edge = skin_m[self.slit_nodes]
-        towards = skin_m[self.slit_partner] - edge
-        apart = np.linalg.norm(towards, axis=1, keepdims=True)
-        unit = towards / np.maximum(apart, 1e-12)
-        reach = np.where(apart < LIP_FACE_OPEN_M, 0.5 * apart + LIP_FACE_REACH_M, 0.0)
-        back = edge + reach * unit - np.array([0.0, 0.0, LIP_FACE_DEPTH_M])
-        return np.vstack([edge, back])
-
-    def _lining_points(self, skin_m, normals) -> np.ndarray:
-        idx = self.lining_nodes
-        return skin_m[idx] - LINING_DEPTH_M * np.asarray(normals)[idx]
-
     def set_opacity(self, opacity: float) -> None:
         """Skin opacity; below 1 ("x-ray") the jaw bones show and the mouth's dark lining and
         the lips' inner faces are hidden (they would hide the bones they cover)."""
         self.actor.prop.opacity = opacity
         solid = opacity >= 1.0
-        self.lining_actor.SetVisibility(solid)
-        self.lip_faces_actor.SetVisibility(solid)
+        self.mouth.set_visible(solid)
         for actor, xray in self.part_actors:
             actor.SetVisibility(xray is None or xray != solid)
 
@@ -312,10 +239,7 @@ class _View:
         # mark only the changed arrays: the triangles (index buffers) are not uploaded again
         self.skin.GetPoints().Modified()  # shared with the lips
         self.skin.GetPointData().GetNormals().Modified()
-        self.lining.points[:] = self._lining_points(state.skin_m, self.skin.point_data["Normals"])
-        self.lining.GetPoints().Modified()
-        self.lip_faces.points[:] = self._lip_face_points(state.skin_m)
-        self.lip_faces.GetPoints().Modified()
+        self.mouth.update(state.skin_m, self.skin.point_data["Normals"])
         if self.coloured:
             self.skin.GetPointData().GetArray("distance_mm").Modified()
         turn = hinge_rotation(state.pose.hinge_rad)  # the jaw's parts' normals turn with it
