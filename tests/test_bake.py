@@ -11,7 +11,9 @@ from animajaw.bake.engine import run_bake
 from animajaw.bake.store import SampleStore, store_for
 from animajaw.kinematics.pose import JawPose
 from animajaw.skin.bake_io import read_record
-from animajaw.skin.bake_samples import SampleSolver, envelope_poses, plan_walks, solve_plan
+from animajaw.kinematics.envelope import PHYSIOLOGICAL
+from animajaw.skin.bake_samples import (SampleSolver, envelope_for_mode, envelope_poses,
+                                        plan_from_rest, plan_samples, solve_plan)
 from animajaw.skin.bake_record import BakeMismatch, check_provenance, expected_provenance
 from animajaw.skin.face import Face
 from animajaw.skin.model import SkinModel
@@ -25,7 +27,7 @@ MODE = "chewing"
 #: The quick bake of the error-bound test, and the smaller ones of the engine's tests.
 QUICK_SAMPLES = 200
 SMALL_SAMPLES = 24
-#: What the quick bake holds on held-out poses of this face (measured 0.10 / 0.0009 mm; the
+#: What the quick bake holds on held-out poses of this face (measured 0.280 / 0.0021 mm; the
 #: product's targets, 0.3 mm and 0.05 mm, are for the full bakes at 5k and 20k nodes and
 #: printed by animajaw bench skin).
 QUICK_MAX_M = 3e-4
@@ -63,6 +65,49 @@ def small_bakes(face, tmp_path_factory):
     return out
 
 
+@pytest.mark.parametrize("mode", ["open", "chewing"])
+def test_every_sample_is_walked_straight_from_rest(mode):
+    """Each sample's walk starts at rest (never at a neighbouring sample: where two rest states
+    hold at one pose, which one a walk ends in depends on where it came from), the samples are
+    distinct poses inside the mode's envelope, spread over its whole hinge range."""
+    env = envelope_for_mode(PHYSIOLOGICAL, mode)
+    count = 33
+    plan = plan_samples(env, count, seed=3)
+    assert len(plan) == count and np.array_equal(plan.poses[0], np.zeros(6))
+    assert list(plan.parent) == [-1] + [0] * (count - 1) and plan.order[0] == 0
+    assert sorted(plan.order) == list(range(count))
+    for i in range(1, count):
+        assert env.contains(JawPose.from_array(plan.poses[i]), tol=1e-9), plan.poses[i]
+        assert plan.walk_length(i) == int(np.ceil(np.max(np.abs(plan.poses[i]) / plan.steps.scale())))
+    gaps = np.abs(plan.poses[:, None, :] - plan.poses[None, :, :]).max(axis=2)
+    assert gaps[~np.eye(count, dtype=bool)].min() > 1e-6
+    hinges = plan.poses[1:, 0]
+    assert hinges.max() - hinges.min() > 0.8 * (env.hinge_rad[1] - env.hinge_rad[0])
+    with pytest.raises(ValueError, match="count = 0"):
+        plan_samples(env, 0)
+
+
+def test_a_sample_is_the_state_a_finer_walk_from_rest_reaches(model):
+    """A sample's state is the rest state at its pose that opening straight to it reaches:
+    walking the same line in steps half as large ends in the same state (to well under a
+    micrometre), and it is not the rest state's (the pose does move the skin)."""
+    from animajaw.skin.bake_samples import WalkSteps
+
+    env = envelope_for_mode(PHYSIOLOGICAL, MODE)
+    plan = plan_samples(env, 4, seed=5)
+    solver = SampleSolver(model)
+    solved = solve_plan(solver, plan)
+    assert all(s.converged for s in solved)
+    i = int(np.argmax([plan.walk_length(k) for k in range(len(plan))]))
+    half = WalkSteps(*(v / 2 for v in plan.steps.as_dict().values()))
+    finer = solver.walk(i, np.zeros(6), solved[0].x_free, plan.poses[i], half)
+    assert finer.converged and finer.solves >= 2 * solved[i].solves - 1
+    gap = np.linalg.norm((finer.x_free - solved[i].x_free).reshape(-1, 3), axis=1).max()
+    assert gap < 1e-6, gap
+    moved = np.linalg.norm((solved[i].x_free - solved[0].x_free).reshape(-1, 3), axis=1).max()
+    assert moved > 1e-3
+
+
 def test_quick_bake_is_within_its_bound_on_held_out_poses(quick_bake, model):
     """Poses drawn uniformly from the chewing envelope with a seed of their own (none is a
     training sample), each walked from rest and brought to rest by Newton in this process:
@@ -76,7 +121,7 @@ def test_quick_bake_is_within_its_bound_on_held_out_poses(quick_bake, model):
     with np.load(quick_bake.path) as data:
         trained = data["sample_poses"]
     assert np.abs(trained[None, :, :] - poses[:, None, :]).max(axis=2).min() > 1e-6
-    plan = plan_walks(np.vstack([np.zeros((1, 6)), poses]))
+    plan = plan_from_rest(poses)
     solved = solve_plan(SampleSolver(model), plan)
     worst, means = 0.0, []
     for i in range(1, len(plan)):

@@ -145,13 +145,13 @@ def _baked_report(n_nodes: int, args, say) -> None:
 
 def _held_out(sim, count: int, say) -> None:
     from animajaw.kinematics.pose import JawPose
-    from animajaw.skin.bake_samples import SampleSolver, envelope_poses, plan_walks, solve_plan
+    from animajaw.skin.bake_samples import SampleSolver, envelope_poses, plan_from_rest, solve_plan
 
     if count <= 0:
         return
     model, baked = sim.model, sim.baked
     poses = envelope_poses(baked.envelope(), count, HELD_OUT_SEED, density="uniform")
-    plan = plan_walks(np.vstack([np.zeros((1, 6)), poses]))
+    plan = plan_from_rest(poses)
     t0 = time.perf_counter()
     solved = solve_plan(SampleSolver(model), plan)
     solve_s = time.perf_counter() - t0

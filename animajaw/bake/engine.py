@@ -10,7 +10,7 @@
    processes (one thread each) on this machine by default, or the cluster behind
    ``scheduler`` (``tcp://HOST:PORT``), through the same ``Client`` either way. A sample's
    task takes its parent's solved state (the sample it is walked from) as an argument, so
-   Dask runs the tree in order and moves the states between workers; the face is scattered
+   Dask runs the walks in order and moves the states between workers; the face is scattered
    to the workers once. Each result is written to the store as it arrives (progress bar);
 4. the fit (``skin.baked.fit_baked``) of every converged sample, written to ``out`` with its
    record; the store is removed unless ``keep_samples``.

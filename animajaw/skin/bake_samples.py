@@ -8,13 +8,14 @@ mapped through the Chebyshev density u -> (1 - cos(pi u)) / 2, so the samples cr
 the faces and corners of the envelope, where a fitted model has least support from inside.
 Sample 0 is the rest pose. In chewing mode the hinge stops at ``CHEWING_MAX_HINGE_RAD``.
 
-How: rest states are not unique at the free lip edges, so a sample is not solved from a cold
-guess but reached as an animation would reach it: walked from an already solved sample in
-small steps (at most ``WalkSteps`` per channel), each step warm-started from the last
-(the previous free nodes moved by their anchors' motion) and brought to rest at the
-animation's tolerance, the sample itself at the bake's tight tolerance. The samples form a
-tree rooted at rest: in order of their distance from rest (in walk steps), each starts from
-the nearest sample before it, so a walk is short and every path leads back to rest.
+How: rest states are not unique (at the lip edges and the mouth's corners two can hold at one
+pose), so a sample is not solved from a cold guess: it is reached as an animation opening
+straight to it from rest reaches it, walked from the rest state along the straight line in
+equal steps of at most ``WalkSteps`` per channel, each step warm-started from the last (the
+previous free nodes moved by their anchors' motion) and brought to rest at the animation's
+tolerance, the sample itself at the bake's tight tolerance. That makes a sample's state a
+function of its pose alone, as a pose-space model needs. (docs/design-notes.md: why not walks
+from neighbouring samples, or several samples on one walk.)
 
 Pure numerics: the wall-clock time of a walk comes from an injected ``clock``.
 """
@@ -115,8 +116,8 @@ def envelope_poses(envelope: PoseEnvelope, count: int, seed: int, density: str =
 @dataclass(frozen=True)
 class SamplePlan:
     """poses (K, 6) (``CHANNELS``), sample 0 the rest pose; parent (K,): the sample each one is
-    walked from (-1 for rest); order (K,): an order in which every parent comes before its
-    children; steps: the walk's step limits."""
+    walked from (-1 for rest itself); order (K,): an order in which every parent comes before
+    its children; steps: the walk's step limits."""
 
     poses: np.ndarray
     parent: np.ndarray
@@ -127,44 +128,36 @@ class SamplePlan:
         return int(self.poses.shape[0])
 
     def walk_length(self, i: int) -> int:
-        """Solves in the walk of sample ``i`` (0 for rest, which is solved in place)."""
+        """Solves in the walk of sample ``i`` from its parent (0 for rest, solved in place)."""
         p = self.parent[i]
         return 0 if p < 0 else walk_steps(self.poses[p], self.poses[i], self.steps)
 
 
 def walk_steps(a: np.ndarray, b: np.ndarray, steps: WalkSteps) -> int:
-    """Solves needed to walk from pose ``a`` to ``b`` (arrays, ``CHANNELS``), at least one."""
+    """Solves in a walk from pose ``a`` to ``b``: equal steps no larger than ``steps``."""
     return max(1, int(np.ceil(np.max(np.abs(np.asarray(b) - np.asarray(a)) / steps.scale()) - 1e-9)))
 
 
-def plan_walks(poses: np.ndarray, steps: WalkSteps = WalkSteps()) -> SamplePlan:
-    """The walk tree of ``poses`` (K, 6), the first of which must be the rest pose: in order of
-    distance from rest (in walk steps), each pose is walked from the nearest one before it."""
-    poses = np.asarray(poses, dtype=float)
-    if poses.shape[0] < 1 or np.any(poses[0] != 0.0):
-        raise ValueError("plan_walks: expected the rest pose first")
-    count = poses.shape[0]
-    z = poses / steps.scale()  # in walk steps: the Chebyshev (max) distance counts the solves
-    order = np.argsort(np.abs(z).max(axis=1), kind="stable")
-    order = np.concatenate([[0], order[order != 0]])
-    parent = np.full(count, -1, dtype=np.int64)
-    for k in range(1, count):
-        i, before = order[k], order[:k]
-        d = np.abs(z[before] - z[i]).max(axis=1) + 1e-6 * np.abs(z[before]).sum(axis=1)
-        parent[i] = before[int(np.argmin(d))]
-    return SamplePlan(poses, parent, np.asarray(order, dtype=np.int64), steps)
+def plan_from_rest(poses: np.ndarray, steps: WalkSteps = WalkSteps()) -> SamplePlan:
+    """Rest, then each of ``poses`` (K, 6) walked straight from rest."""
+    poses = np.asarray(poses, dtype=float).reshape(-1, 6)
+    count = poses.shape[0] + 1
+    parent = np.zeros(count, dtype=np.int64)
+    parent[0] = -1
+    return SamplePlan(np.vstack([np.zeros((1, 6)), poses]), parent,
+                      np.arange(count, dtype=np.int64), steps)
 
 
 def plan_samples(envelope: PoseEnvelope, count: int, seed: int = 0,
                  steps: WalkSteps = WalkSteps()) -> SamplePlan:
-    """The bake's ``count`` samples (rest first) over ``envelope`` and their walk tree."""
+    """The bake's ``count`` samples (rest first) over ``envelope``, each walked from rest."""
     if count < 1:
         raise ValueError(f"plan_samples: count = {count}: expected at least 1 (the rest pose)")
-    return plan_walks(np.vstack([np.zeros((1, 6)), envelope_poses(envelope, count - 1, seed)]), steps)
+    return plan_from_rest(envelope_poses(envelope, count - 1, seed), steps)
 
 
 def solve_plan(solver: "SampleSolver", plan: SamplePlan, clock=None) -> list:
-    """Every sample of ``plan`` solved in this process, in tree order (a list by index)."""
+    """Every sample of ``plan`` solved in this process, parents first (a list by index)."""
     out = [None] * len(plan)
     for i in plan.order:
         p = int(plan.parent[i])
