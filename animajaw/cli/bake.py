@@ -91,7 +91,8 @@ def run(args) -> int:
                       workers=args.workers, seed=args.seed, keep_samples=args.keep_samples)
     m = result.model
     rec = m.record
-    print(f"{result.path}: {face.source}, {face.n_nodes} nodes, {args.mode} mode: {m.n_patches} "
+    nodes = "" if f"{face.n_nodes} nodes" in face.source else f", {face.n_nodes} nodes"
+    print(f"{result.path}: {face.source}{nodes}, {args.mode} mode: {m.n_patches} "
           f"patches, {m.n_modes} components, weights of degree {rec['degree']} ({rec['terms']} "
           f"terms); fit to {result.samples - result.unconverged} samples: max "
           f"{rec['fit_max_error_m'] * 1e3:.3f} mm, mean {rec['fit_mean_error_m'] * 1e3:.4f} mm; "
