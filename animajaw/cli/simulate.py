@@ -98,7 +98,6 @@ def run(args) -> int:
     from animajaw.motions.source import motion_files
     from animajaw.outputs import check_output
     from animajaw.skin import limits as skin_limits
-    from animajaw.skin.face import Face
     from animajaw.skin.model import SkinModel
     from animajaw.skin.results_io import save_npz, save_vtu_series
     from animajaw.skin.simulator import SkinSimulator
@@ -160,16 +159,12 @@ def run(args) -> int:
     if args.bend_modulus is None:
         args.bend_modulus = SkinParams().bend_modulus_n_m
     params = SkinParams(bend_modulus_n_m=args.bend_modulus)
-    if procedural:
-        face = Face.procedural(args.nodes, params=params)
-    elif args.face:
-        from animajaw.skin.mesh_io import load_face
+    from animajaw.skin.mesh_io import choose_face
 
-        face = load_face(args.face, args.regions, params=params)
+    face = choose_face(args.face, args.nodes, params, args.regions)
+    if args.face and not procedural:  # a mesh file: its size is known once it is read
         require_memory(skin_limits.estimate_bytes(face.n_nodes, frames_kept=n_frames),
                        f"--face {args.face} ({face.n_nodes} nodes) over {n_frames} frames")
-    else:
-        face = Face.default(args.nodes, params=params)
     model = SkinModel(face, mode)
     options = {}
     if args.solver == "baked":

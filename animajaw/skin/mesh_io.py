@@ -26,7 +26,7 @@ import numpy as np
 from animajaw.errors import DataFileError
 from animajaw.skin import regions as R
 from animajaw.skin.bones import BoneMesh
-from animajaw.skin.face import Face
+from animajaw.skin.face import Face, boundary_vertices
 from animajaw.skin.params import SkinParams
 
 REQUIRED_REGIONS = ("upper_face", "lower_face", "upper_lip", "lower_lip")
@@ -214,8 +214,6 @@ def _refined(points, tris, labels, n_nodes: int):
     corners = _slit_corners(points, tris, labels)
     fixed = np.zeros(len(points), dtype=bool)
     fixed[corners] = True
-    from animajaw.skin.face import boundary_vertices
-
     slit = boundary_vertices(tris, len(points)) & np.isin(labels, (R.UPPER_LIP, R.LOWER_LIP))
     pts, tri, lab, _ = refine(points, tris, labels, level, fixed, pinned=slit)
     return pts, tri, lab
@@ -237,8 +235,6 @@ def default_nodes(n_nodes: int) -> int:
 def _slit_corners(points, tris, labels) -> np.ndarray:
     """The slit's two corners: its boundary vertices where the upper and the lower lip meet
     (the lateral extremes of the lips' boundary vertices)."""
-    from animajaw.skin.face import boundary_vertices
-
     on_b = boundary_vertices(tris, len(points))
     lips = np.flatnonzero(on_b & np.isin(labels, (R.UPPER_LIP, R.LOWER_LIP)))
     if lips.size == 0:
