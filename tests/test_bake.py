@@ -27,10 +27,11 @@ MODE = "chewing"
 #: The quick bake of the error-bound test, and the smaller ones of the engine's tests.
 QUICK_SAMPLES = 200
 SMALL_SAMPLES = 24
-#: What the quick bake holds on held-out poses of this face (measured 0.280 / 0.0021 mm; the
-#: product's targets, 0.3 mm and 0.05 mm, are for the full bakes at 5k and 20k nodes and
-#: printed by animajaw bench skin).
-QUICK_MAX_M = 3e-4
+#: What the quick bake holds on held-out poses of this face (measured 0.372 / 0.0021 mm with
+#: the mirror fold, 0.271 mm without: this face's rest state is smooth across tx = 0; the
+#: product's targets, 0.3 mm and 0.05 mm, are for the full bakes at 5k and 20k nodes of the
+#: default head and printed by animajaw bench skin).
+QUICK_MAX_M = 4e-4
 QUICK_MEAN_M = 5e-5
 
 

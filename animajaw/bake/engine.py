@@ -12,8 +12,8 @@
    task takes its parent's solved state (the sample it is walked from) as an argument, so
    Dask runs the walks in order and moves the states between workers; the face is scattered
    to the workers once. Each result is written to the store as it arrives (progress bar);
-4. the fit (``skin.baked.fit_baked``) of every converged sample, written to ``out`` with its
-   record; the store is removed unless ``keep_samples``.
+4. the fit (``skin.baked.fit_baked``) of every converged sample, folded by the face's mirror
+   symmetry where it has one (``skin.baked.face_mirror``), written to ``out`` with its record; the store is removed unless ``keep_samples``.
 
 The tasks are pure, so a bake gives the same samples, hence the same model, on any number
 of workers. A failed task fails its walk's descendants too; the bake then stops with an
@@ -37,7 +37,7 @@ from animajaw.skin.bake_io import save_bake
 from animajaw.skin.bake_samples import (SAMPLE_TOL_N, WALK_TOL_N, SolvedSample, WalkSteps,
                                         envelope_for_mode, envelope_record, plan_samples)
 from animajaw.skin.bake_record import provenance
-from animajaw.skin.baked import BakedSkin, fit_baked
+from animajaw.skin.baked import BakedSkin, face_mirror, fit_baked
 from animajaw.skin.model import SkinModel
 
 from animajaw.bake.store import SampleStore, store_for
@@ -110,8 +110,9 @@ def run_bake(face, mode: str, out, samples: int = DEFAULT_SAMPLES, scheduler: st
     env = envelope_for_mode(envelope, mode)
     prov = provenance(model, envelope_record(env))
     plan = plan_samples(env, samples, seed, steps)
+    plan_rec = plan_record(prov, samples, seed, steps)
     store = SampleStore(store_for(out))
-    store.check(plan_record(prov, samples, seed, steps))
+    store.check(plan_rec)
     done = store.solved(samples)
     resumed = len(done)
     todo = [int(i) for i in plan.order if int(i) not in done]
@@ -121,7 +122,7 @@ def run_bake(face, mode: str, out, samples: int = DEFAULT_SAMPLES, scheduler: st
         log.info("bake: %d samples to solve (%d kept from an earlier run)", len(todo), resumed)
         client, cluster, n_workers = _client(scheduler, workers)  # before anything is written
         try:
-            store.open(plan_record(prov, samples, seed, steps))
+            store.open(plan_rec)
             _solve(client, face, model, prov["face_hash"], plan, done, todo, store, progress,
                    on_sample)
         finally:
@@ -136,11 +137,11 @@ def run_bake(face, mode: str, out, samples: int = DEFAULT_SAMPLES, scheduler: st
         log.warning("bake: %d of %d samples did not reach %g N; left out of the fit",
                     unconverged, samples, SAMPLE_TOL_N)
     skins = np.stack([_skin(model, plan.poses[i], done[i].x_free) for i in kept])
-    record = dict(plan_record(prov, samples, seed, steps), unconverged=unconverged,
+    record = dict(plan_rec, unconverged=unconverged,
                   solves=int(sum(s.solves for s in done.values())),
                   task_s=float(sum(s.wall_s for s in done.values())))
     baked = fit_baked(record, plan.poses[kept], skins, _skin(model, plan.poses[0], done[0].x_free),
-                      face.triangles)
+                      face.triangles, mirror=face_mirror(face, env))
     fit_s = clock() - t1
     baked.record.update(fit_s=fit_s)
     save_bake(out, baked, plan.poses[kept])

@@ -121,6 +121,12 @@ class PoseEnvelope:
         open_ = self.lateral_m if self.lateral_open_m is None else self.lateral_open_m
         object.__setattr__(self, "lateral_open_m", _interval("lateral_open_m", open_))
 
+    @property
+    def mirror_symmetric(self) -> bool:
+        """The lateral bounds are symmetric about 0 at every hinge (nothing else depends on
+        the side), so the mirror image of an allowed pose is allowed."""
+        return all(abs(lo + hi) <= 1e-12 for lo, hi in (self.lateral_m, self.lateral_open_m))
+
     # ---- coordinates (scalar: once per control tick) --------------------------------------
     @functools.cached_property
     def _sagittal(self) -> tuple[float, float, float, float]:

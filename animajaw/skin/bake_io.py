@@ -5,7 +5,9 @@ Arrays: ``record`` (JSON text: the provenance and the bake's figures, see
 the patches, ``mean`` (3n,) and ``basis`` (the patches' components, flattened) float32,
 ``centre`` and ``half`` (6,) and ``exponents`` (T, 6) of the pose features, ``coef`` (T, K),
 ``rest_skin_m`` (n, 3), ``triangles`` (F, 3), ``sample_poses`` (N, 6): the poses the model was
-fitted to (see ``baked.BakedSkin``).
+fitted to, and for a model folded by the face's mirror symmetry ``mirror_partner`` (n,) and
+``mirror_offset_m`` (n, 3) (see ``baked.BakedSkin`` and ``baked.MirrorFold``; files without
+them are unfolded models).
 Files are written whole to a temporary name and renamed (``outputs.atomic_output``): a crash
 leaves the old file or none.
 """
@@ -21,7 +23,7 @@ import numpy as np
 from animajaw.errors import DataFileError
 from animajaw.outputs import atomic_output
 from animajaw.skin.bake_record import check_provenance
-from animajaw.skin.baked import BakedSkin, PoseFeatures
+from animajaw.skin.baked import BakedSkin, MirrorFold, PoseFeatures
 
 FORMAT = 1
 ARRAYS = ("order", "node_start", "mode_start", "mean", "basis", "centre", "half", "exponents",
@@ -39,6 +41,8 @@ def save_bake(path, model: BakedSkin, sample_poses=None) -> Path:
               "coef": model.coef, "rest_skin_m": model.rest_skin_m,
               "triangles": model.triangles,
               "sample_poses": np.zeros((0, 6)) if sample_poses is None else np.asarray(sample_poses)}
+    if model.fold is not None:
+        arrays.update(mirror_partner=model.fold.partner, mirror_offset_m=model.fold.offset_m)
     with atomic_output(path) as tmp:
         np.savez(tmp, **arrays)
     return path
@@ -71,8 +75,10 @@ def load_bake(path, expect: dict | None = None) -> BakedSkin:
     try:
         with np.load(path, allow_pickle=False) as data:
             a = {k: data[k] for k in ARRAYS}
+            fold = (MirrorFold(data["mirror_partner"].astype(np.int64), data["mirror_offset_m"])
+                    if "mirror_partner" in data.files else None)
     except (OSError, ValueError, KeyError, zipfile.BadZipFile) as exc:
         raise DataFileError(path, "arrays", type(exc).__name__, f"the arrays {ARRAYS}: {exc}")
     features = PoseFeatures(a["centre"], a["half"], a["exponents"])
     return BakedSkin(record, a["order"], a["node_start"], a["mode_start"], a["mean"], a["basis"],
-                     features, a["coef"], a["rest_skin_m"], a["triangles"])
+                     features, a["coef"], a["rest_skin_m"], a["triangles"], fold)

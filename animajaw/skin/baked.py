@@ -18,6 +18,20 @@ of the rest positions, about ``NODES_PER_PATCH`` nodes each), and on each patch 
   to fix the terms: at least ``SAMPLES_PER_TERM`` samples a term); A, one matrix for every
   patch's weights, by least squares.
 
+Mirror fold: on a face that is its own mirror image across the midsagittal plane (x = 0),
+with an envelope whose lateral bounds are symmetric, the rest state at a pose with the jaw
+shifted left is the mirror image of the one shifted right by as much (``MirrorFold``). The fit
+then covers the half of the pose box with tx >= 0 only: every sample with tx < 0 is mirrored
+into it (so the half has all the samples), and a pose with tx < 0 is evaluated at its mirror
+and the result mirrored back. That is not only half the work: where the skin under the chin
+buckles (the jaw wide open, the Adam's apple up and forward) it buckles to the side the jaw is
+shifted to, about 3.5 mm either way, so across tx = 0 the rest state jumps, which no smooth
+function of the pose follows (the unfolded fit missed there by 4 mm); on each half it is
+smooth.
+Where the rest state is smooth across tx = 0 the fold gains little and can cost a little (a
+quick bake of the procedural head at 1,500 nodes: 0.37 mm largest held-out miss folded, 0.27 mm
+not, measured); on the MakeHuman head it is what brings the open mode near its target.
+
 The anchors (the inner layer) are the skin model's own kinematics. ``bake_record`` has the
 provenance each bake carries and the refusal to use it with anything else; ``bake_io`` reads
 and writes the files. Pure numerics.
@@ -27,6 +41,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -40,6 +55,84 @@ MAX_DEGREE = 5
 SAMPLES_PER_TERM = 1.5
 NODES_PER_PATCH = 300
 MAX_PATCHES = 96
+#: How far from its mirror image a node or anchor may be for the face to count as symmetric
+#: (m): the MakeHuman head's lip midline has nodes 0.06 mm off x = 0, everything else is
+#: symmetric to 1e-10 m.
+MIRROR_TOL_M = 2.5e-4
+#: The same for a weight (jaw or throat share, dimensionless): a weight off by this moves a
+#: node by this fraction of its jaw's motion, 0.06 mm at the chin wide open (the MakeHuman
+#: head's jaw weights are symmetric to 3.5e-4).
+MIRROR_TOL_WEIGHT = 1e-3
+#: ``JawPose.as_array`` index of the lateral shift tx, the one channel the mirror negates.
+TX = 1
+_FLIP_X = np.array([-1.0, 1.0, 1.0])
+
+
+@dataclass(frozen=True)
+class MirrorFold:
+    """The face's mirror symmetry across x = 0: ``partner`` (n,) the node each node's mirror
+    image lands on, ``offset_m`` (n, 3) float32 what the rest state's mirror image misses each
+    node by (its nodes off the plane: mirroring a state adds it back, so the rest state
+    mirrors onto itself exactly)."""
+
+    partner: np.ndarray
+    offset_m: np.ndarray
+
+    def mirrored(self, skin: np.ndarray) -> np.ndarray:
+        """The mirror image of skin positions (..., n, 3)."""
+        return (skin * _FLIP_X.astype(skin.dtype))[..., self.partner, :] + self.offset_m
+
+
+def mirror_partner(points_m, triangles, fields=(), tol: float = MIRROR_TOL_M,
+                   tol_weight: float = MIRROR_TOL_WEIGHT):
+    """(n,) each point's mirror partner across x = 0 when ``points_m`` (n, 3), the
+    ``triangles`` and every array of ``fields`` (per point: (n, 3) positions, mirrored in x,
+    within ``tol``; or (n,) values, within ``tol_weight``) are their own mirror images; None
+    otherwise."""
+    from scipy.spatial import cKDTree
+
+    pts = np.asarray(points_m, dtype=float)
+    dist, partner = cKDTree(pts).query(pts * _FLIP_X)
+    if dist.max() > tol or not np.array_equal(partner[partner], np.arange(len(pts))):
+        return None
+    tri = np.sort(np.asarray(triangles, dtype=np.int64), axis=1)
+    if tri.size:
+        seen = {tuple(t) for t in tri}
+        if not all(tuple(t) in seen for t in np.sort(partner[tri], axis=1)):
+            return None
+    for field in fields:
+        f = np.asarray(field, dtype=float)
+        image = f * _FLIP_X if f.ndim == 2 else f
+        if np.abs(image[partner] - f).max(initial=0.0) > (tol if f.ndim == 2 else tol_weight):
+            return None
+    return partner
+
+
+def face_mirror(face, envelope):
+    """The ``mirror_partner`` map of ``face`` (a ``Face``) when the face and everything the
+    skin's physics reads from it (inner layer, regions, rim, jaw and throat weights, the lip
+    pairs) are their own mirror images and ``envelope`` (a ``PoseEnvelope``) is symmetric in
+    the lateral shift; None otherwise."""
+    if not envelope.mirror_symmetric or abs(float(face.pivot_m[0])) > MIRROR_TOL_M:
+        return None
+    partner = mirror_partner(face.points_m, face.triangles,
+                             (face.anchors_m, face.jaw_weight, face.throat_skin_weight,
+                              face.throat_anchor_weight, face.labels, face.rim))
+    if partner is None:
+        return None
+    pairs = np.asarray(face.lip_pairs, dtype=np.int64).reshape(-1, 2)
+    if {tuple(q) for q in partner[pairs]} != {tuple(q) for q in pairs}:
+        return None
+    return partner
+
+
+def fold_for(partner, rest_skin_m) -> MirrorFold | None:
+    """The ``MirrorFold`` of a partner map (None: no fold) about the rest state."""
+    if partner is None:
+        return None
+    partner = np.asarray(partner, dtype=np.int64)
+    rest = np.asarray(rest_skin_m, dtype=float)
+    return MirrorFold(partner, (rest - (rest * _FLIP_X)[partner]).astype(np.float32))
 
 
 class PoseFeatures:
@@ -93,11 +186,14 @@ class BakedSkin:
     where each patch's nodes and weights begin; mean (3n,) in that order and basis (the
     patches' (K_p, 3 n_p) blocks, flattened one after the other) float32; features:
     ``PoseFeatures``; coef (T, sum K_p); rest_skin_m (n, 3): the solved rest state (sample 0);
-    triangles (F, 3) of the skin, for counting folds."""
+    triangles (F, 3) of the skin, for counting folds; fold: the ``MirrorFold`` the fit covers
+    half the pose box by, or None."""
 
     def __init__(self, record: dict, order, node_start, mode_start, mean, basis,
-                 features: PoseFeatures, coef, rest_skin_m, triangles):
+                 features: PoseFeatures, coef, rest_skin_m, triangles,
+                 fold: MirrorFold | None = None):
         self.record = dict(record)
+        self.fold = fold
         self.order = np.asarray(order, dtype=np.int64)
         self.node_start = np.asarray(node_start, dtype=np.int64)
         self.mode_start = np.asarray(mode_start, dtype=np.int64)
@@ -146,17 +242,24 @@ class BakedSkin:
 
         return envelope_from_record(self.record["envelope"])
 
-    def weights(self, pose: JawPose) -> np.ndarray:
-        """Every patch's component weights (sum K_p,) at ``pose``."""
-        return self.features(pose.as_array()).astype(np.float32) @ self._coef32
+    def weights(self, pose: np.ndarray) -> np.ndarray:
+        """Every patch's component weights (sum K_p,) at ``pose`` (``JawPose.as_array``; on
+        the fitted half of the box when the model is folded)."""
+        return self.features(pose).astype(np.float32) @ self._coef32
 
     def skin(self, pose: JawPose) -> np.ndarray:
         """(n, 3) float32 skin positions at ``pose`` (m)."""
-        w = self.weights(pose)
+        p = pose.as_array()
+        mirror = self.fold is not None and p[TX] < 0.0
+        if mirror:
+            p = p.copy()
+            p[TX] = -p[TX]
+        w = self.weights(p)
         out = self.mean.copy()
         for rows, modes, block in self._blocks:
             out[rows] += w[modes] @ block
-        return out.reshape(-1, 3)[self._inverse]
+        out = out.reshape(-1, 3)[self._inverse]
+        return self.fold.mirrored(out) if mirror else out
 
     def _normals(self, points: np.ndarray) -> np.ndarray:
         """(3, F) triangle normals (unnormalised), float32."""
@@ -211,12 +314,31 @@ def principal_components(x: np.ndarray, tol_m: float = PROJECTION_TOL_M,
 
 def fit_baked(record: dict, poses: np.ndarray, skins: np.ndarray, rest_skin_m, triangles,
               max_modes: int = MAX_MODES, max_degree: int = MAX_DEGREE,
-              tol_m: float = PROJECTION_TOL_M, nodes_per_patch: int = NODES_PER_PATCH) -> BakedSkin:
+              tol_m: float = PROJECTION_TOL_M, nodes_per_patch: int = NODES_PER_PATCH,
+              mirror=None) -> BakedSkin:
     """Fit the model to samples: ``poses`` (N, 6) (``JawPose.as_array``) and their rest
     states ``skins`` (N, n, 3). ``record`` (the provenance and the bake's figures) is kept
-    in the model with the fit's own figures added."""
-    poses = np.asarray(poses, dtype=float)
-    skins = np.asarray(skins, dtype=float)
+    in the model with the fit's own figures added. ``mirror``: the face's ``mirror_partner``
+    map, to fold the samples into the half tx >= 0 (see the module docstring), or None."""
+    fold = fold_for(mirror, rest_skin_m)
+    model = _fit(record, poses, skins, fold, rest_skin_m, triangles, max_modes, max_degree,
+                 tol_m, nodes_per_patch)
+    dist = np.stack([np.linalg.norm(model.skin(JawPose.from_array(p)) - s, axis=1)
+                     for p, s in zip(np.asarray(poses, dtype=float), skins)])
+    model.record.update(mirror_fold=fold is not None, fit_max_error_m=float(dist.max()),
+                        fit_mean_error_m=float(dist.mean()))
+    return model
+
+
+def _fit(record, poses, skins, fold, rest_skin_m, triangles, max_modes, max_degree, tol_m,
+         nodes_per_patch) -> BakedSkin:
+    """One fit of the model (``fit_baked``), folded by ``fold`` (a ``MirrorFold``) or not."""
+    poses = np.array(poses, dtype=float)
+    skins = np.array(skins, dtype=float)
+    if fold is not None:
+        left = poses[:, TX] < 0.0
+        poses[left, TX] = -poses[left, TX]
+        skins[left] = fold.mirrored(skins[left])
     n_samples, n_nodes = skins.shape[:2]
     label = patches(rest_skin_m, min(MAX_PATCHES, max(1, round(n_nodes / nodes_per_patch))))
     order = np.argsort(label, kind="stable")
@@ -239,12 +361,9 @@ def fit_baked(record: dict, poses: np.ndarray, skins: np.ndarray, rest_skin_m, t
     features = PoseFeatures(0.5 * (lo + hi), half, PoseFeatures.exponents_up_to(degree))
     coef, *_ = np.linalg.lstsq(features(poses), np.hstack(weights), rcond=None)
     model = BakedSkin(record, order, node_start, mode_start, np.concatenate(means),
-                      np.concatenate(blocks), features, coef, rest_skin_m, triangles)
-    dist = np.stack([np.linalg.norm(model.skin(JawPose.from_array(p)) - s, axis=1)
-                     for p, s in zip(poses, skins)])
+                      np.concatenate(blocks), features, coef, rest_skin_m, triangles, fold)
     model.record.update(patches=model.n_patches, modes=model.n_modes, degree=degree,
-                        terms=len(features), projection_error_m=proj_err,
-                        fit_max_error_m=float(dist.max()), fit_mean_error_m=float(dist.mean()))
+                        terms=len(features), projection_error_m=proj_err)
     return model
 
 
