@@ -7,7 +7,7 @@ the patches, ``mean`` (3n,) and ``basis`` (the patches' components, flattened) f
 ``rest_skin_m`` (n, 3), ``triangles`` (F, 3), ``sample_poses`` (N, 6): the poses the model was
 fitted to, and for a model folded by the face's mirror symmetry ``mirror_partner`` (n,) and
 ``mirror_offset_m`` (n, 3) (see ``baked.BakedSkin`` and ``baked.MirrorFold``; files without
-them are unfolded models).
+them are unfolded models), and ``polish_nodes`` (k,) where the fit is polished.
 Files are written whole to a temporary name and renamed (``outputs.atomic_output``): a crash
 leaves the old file or none.
 """
@@ -43,6 +43,8 @@ def save_bake(path, model: BakedSkin, sample_poses=None) -> Path:
               "sample_poses": np.zeros((0, 6)) if sample_poses is None else np.asarray(sample_poses)}
     if model.fold is not None:
         arrays.update(mirror_partner=model.fold.partner, mirror_offset_m=model.fold.offset_m)
+    if model.polish_nodes.size:
+        arrays.update(polish_nodes=model.polish_nodes)
     with atomic_output(path) as tmp:
         np.savez(tmp, **arrays)
     return path
@@ -77,8 +79,9 @@ def load_bake(path, expect: dict | None = None) -> BakedSkin:
             a = {k: data[k] for k in ARRAYS}
             fold = (MirrorFold(data["mirror_partner"].astype(np.int64), data["mirror_offset_m"])
                     if "mirror_partner" in data.files else None)
+            polish = data["polish_nodes"] if "polish_nodes" in data.files else ()
     except (OSError, ValueError, KeyError, zipfile.BadZipFile) as exc:
         raise DataFileError(path, "arrays", type(exc).__name__, f"the arrays {ARRAYS}: {exc}")
     features = PoseFeatures(a["centre"], a["half"], a["exponents"])
     return BakedSkin(record, a["order"], a["node_start"], a["mode_start"], a["mean"], a["basis"],
-                     features, a["coef"], a["rest_skin_m"], a["triangles"], fold)
+                     features, a["coef"], a["rest_skin_m"], a["triangles"], fold, polish)

@@ -32,6 +32,15 @@ Where the rest state is smooth across tx = 0 the fold gains little and can cost 
 quick bake of the procedural head at 1,500 nodes: 0.37 mm largest held-out miss folded, 0.27 mm
 not, measured); on the MakeHuman head it is what brings the open mode near its target.
 
+The polish: where the fit still misses its own samples by more than ``POLISH_ABOVE_M`` (on the
+MakeHuman head at 3,838 nodes: a few dozen nodes under the chin, where the buckled skin's
+state bends too sharply with the pose for any smooth function of it), those nodes and a ring
+round them (``BakedSkin.polish_nodes``) are brought to rest each frame by Newton with every
+other node held where the model puts it (``patch.SkinPatch``, a solve that costs what the
+patch does; on held-out poses it cut the largest miss from 0.91 mm to 0.07 mm, from a start
+that is already on the right branch of the buckle).
+It needs the skin model (the springs); ``baked_for`` binds it.
+
 The anchors (the inner layer) are the skin model's own kinematics. ``bake_record`` has the
 provenance each bake carries and the refusal to use it with anything else; ``bake_io`` reads
 and writes the files. Pure numerics.
@@ -63,6 +72,11 @@ MIRROR_TOL_M = 2.5e-4
 #: node by this fraction of its jaw's motion, 0.06 mm at the chin wide open (the MakeHuman
 #: head's jaw weights are symmetric to 3.5e-4).
 MIRROR_TOL_WEIGHT = 1e-3
+#: Nodes the fit misses a sample by more than this (m), with a ring round them, are polished
+#: (a third of the product's 0.3 mm target).
+POLISH_ABOVE_M = 1e-4
+#: The polish's rest tolerance (N): the animation's (``SkinSimulator``'s default).
+POLISH_TOL_N = 1e-5
 #: ``JawPose.as_array`` index of the lateral shift tx, the one channel the mirror negates.
 TX = 1
 _FLIP_X = np.array([-1.0, 1.0, 1.0])
@@ -187,13 +201,17 @@ class BakedSkin:
     patches' (K_p, 3 n_p) blocks, flattened one after the other) float32; features:
     ``PoseFeatures``; coef (T, sum K_p); rest_skin_m (n, 3): the solved rest state (sample 0);
     triangles (F, 3) of the skin, for counting folds; fold: the ``MirrorFold`` the fit covers
-    half the pose box by, or None."""
+    half the pose box by, or None; polish_nodes: the nodes its polish brings to rest each
+    frame (``patch.SkinPatch``) once ``bind`` gives it the skin model (until then ``skin`` is
+    the fit alone)."""
 
     def __init__(self, record: dict, order, node_start, mode_start, mean, basis,
                  features: PoseFeatures, coef, rest_skin_m, triangles,
-                 fold: MirrorFold | None = None):
+                 fold: MirrorFold | None = None, polish_nodes=()):
         self.record = dict(record)
         self.fold = fold
+        self.polish_nodes = np.asarray(polish_nodes, dtype=np.int64).reshape(-1)
+        self.polish = None  # the polish's ``patch.SkinPatch`` once bound
         self.order = np.asarray(order, dtype=np.int64)
         self.node_start = np.asarray(node_start, dtype=np.int64)
         self.mode_start = np.asarray(mode_start, dtype=np.int64)
@@ -247,8 +265,22 @@ class BakedSkin:
         the fitted half of the box when the model is folded)."""
         return self.features(pose).astype(np.float32) @ self._coef32
 
+    def bind(self, model) -> "BakedSkin":
+        """Polish ``polish_nodes`` with ``model`` (the ``SkinModel`` the bake was made for)
+        from now on; returns self."""
+        if self.polish_nodes.size and (self.polish is None or self.polish.model is not model):
+            from animajaw.skin.patch import SkinPatch
+
+            self.polish = SkinPatch(model, self.polish_nodes, POLISH_TOL_N)
+        return self
+
     def skin(self, pose: JawPose) -> np.ndarray:
-        """(n, 3) float32 skin positions at ``pose`` (m)."""
+        """(n, 3) float32 skin positions at ``pose`` (m): the fit, polished when bound."""
+        out = self.fitted(pose)
+        return out if self.polish is None else self.polish.rest(pose, out)
+
+    def fitted(self, pose: JawPose) -> np.ndarray:
+        """(n, 3) float32: the fit alone at ``pose``."""
         p = pose.as_array()
         mirror = self.fold is not None and p[TX] < 0.0
         if mirror:
@@ -273,6 +305,21 @@ class BakedSkin:
         """Skin triangles turned over (normal more than 90 degrees from the rest state's)."""
         n, r = self._normals(skin), self._rest_normals
         return int(np.count_nonzero(n[0] * r[0] + n[1] * r[1] + n[2] * r[2] <= 0.0))
+
+
+def polish_nodes(node_error_m: np.ndarray, triangles, above_m: float = POLISH_ABOVE_M):
+    """The nodes whose fit error (n,) is above ``above_m``, with the ring of their neighbours
+    over the ``triangles``' edges."""
+    hit = np.asarray(node_error_m) > above_m
+    if not hit.any():
+        return np.zeros(0, dtype=np.int64)
+    tri = np.asarray(triangles, dtype=np.int64)
+    a = np.concatenate([tri[:, 0], tri[:, 1], tri[:, 2]])
+    b = np.concatenate([tri[:, 1], tri[:, 2], tri[:, 0]])
+    grown = hit.copy()
+    grown[a[hit[b]]] = True
+    grown[b[hit[a]]] = True
+    return np.flatnonzero(grown)
 
 
 def patches(points: np.ndarray, count: int) -> np.ndarray:
@@ -323,10 +370,12 @@ def fit_baked(record: dict, poses: np.ndarray, skins: np.ndarray, rest_skin_m, t
     fold = fold_for(mirror, rest_skin_m)
     model = _fit(record, poses, skins, fold, rest_skin_m, triangles, max_modes, max_degree,
                  tol_m, nodes_per_patch)
-    dist = np.stack([np.linalg.norm(model.skin(JawPose.from_array(p)) - s, axis=1)
+    dist = np.stack([np.linalg.norm(model.fitted(JawPose.from_array(p)) - s, axis=1)
                      for p, s in zip(np.asarray(poses, dtype=float), skins)])
+    model.polish_nodes = polish_nodes(dist.max(axis=0), triangles)
     model.record.update(mirror_fold=fold is not None, fit_max_error_m=float(dist.max()),
-                        fit_mean_error_m=float(dist.mean()))
+                        fit_mean_error_m=float(dist.mean()), polish_above_m=POLISH_ABOVE_M,
+                        polish_nodes=int(model.polish_nodes.size))
     return model
 
 
@@ -368,14 +417,14 @@ def _fit(record, poses, skins, fold, rest_skin_m, triangles, max_modes, max_degr
 
 
 def baked_for(model, bake, envelope=None) -> BakedSkin:
-    """``bake`` (a ``BakedSkin`` or the path of its file) checked against ``model``:
-    BakeMismatch (one line) when it was made for anything else."""
+    """``bake`` (a ``BakedSkin`` or the path of its file) checked against ``model`` and bound
+    to it (its polish): BakeMismatch (one line) when it was made for anything else."""
     if bake is None:
         raise ValueError("solver 'baked' needs bake= (a file made by animajaw bake, or a BakedSkin)")
     expect = expected_provenance(model, envelope)
     if isinstance(bake, BakedSkin):
         check_provenance(bake.record, expect, str(bake.record.get("path", "bake")))
-        return bake
+        return bake.bind(model)
     from animajaw.skin.bake_io import load_bake  # the file-reading leaf
 
-    return load_bake(bake, expect)
+    return load_bake(bake, expect).bind(model)

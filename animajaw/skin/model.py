@@ -122,6 +122,25 @@ class SkinModel:
         """(2n, 3) skin and anchors at the rest pose."""
         return self._rest_all.copy()
 
+    def anchor_positions(self, pose: JawPose, nodes=slice(None)) -> np.ndarray:
+        """(k, 3) the anchors of skin ``nodes`` (default: all) at ``pose``: their share of the
+        jaw's pose and of the throat channel."""
+        f = self.face
+        throat = np.array([0.0, pose.throat_m[0], pose.throat_m[1]])
+        return (blended_jaw_motion(pose, f.pivot_m, f.anchors_m[nodes], self.anchor_weight[nodes])
+                + f.throat_anchor_weight[nodes][:, None] * throat)
+
+    def anchor_rotations(self, pose: JawPose, nodes=slice(None)) -> np.ndarray:
+        """(k, 3, 3) the turn of the anchors of ``nodes`` at ``pose``: their share of the
+        hinge, about x (what the bending term's ``prime`` takes)."""
+        angle = np.asarray(self.anchor_weight[nodes] * pose.hinge_rad, dtype=float)
+        c, s = np.cos(angle), np.sin(angle)
+        rot = np.zeros((angle.size, 3, 3))
+        rot[:, 0, 0] = 1.0
+        rot[:, 1, 1] = rot[:, 2, 2] = c
+        rot[:, 1, 2], rot[:, 2, 1] = -s, s
+        return rot
+
     def kinematic_positions(self, pose: JawPose) -> np.ndarray:
         """(2n, 3): every kinematic point at ``pose``; free skin nodes hold their rest position
         moved like their own anchor (a good first guess for a solver)."""
@@ -130,7 +149,7 @@ class SkinModel:
         throat = np.array([0.0, pose.throat_m[0], pose.throat_m[1]])
         w = self.anchor_weight
         lift = f.throat_anchor_weight[:, None] * throat
-        anchors = blended_jaw_motion(pose, f.pivot_m, f.anchors_m, w) + lift
+        anchors = self.anchor_positions(pose)
         # rim, modioli, Adam's apple (carried by the tissue under it: its anchors' jaw blend plus
         # the throat channel) and the free nodes' first guess: each node takes its anchor's
         # share of the jaw's pose itself (moved by its anchor's displacement instead, a modiolus
@@ -144,13 +163,7 @@ class SkinModel:
         out[n:] = anchors
         bending = self.system.bending
         if bending is not None:  # each anchor turns by its share of the hinge, about x
-            angle = w * pose.hinge_rad
-            c, s = np.cos(angle), np.sin(angle)
-            rot = np.zeros((n, 3, 3))
-            rot[:, 0, 0] = 1.0
-            rot[:, 1, 1] = rot[:, 2, 2] = c
-            rot[:, 1, 2], rot[:, 2, 1] = -s, s
-            bending.prime(anchors, rot)
+            bending.prime(anchors, self.anchor_rotations(pose))
         return out
 
     def compose(self, x_kin: np.ndarray, x_free: np.ndarray) -> np.ndarray:
