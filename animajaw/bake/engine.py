@@ -39,11 +39,15 @@ from animajaw.skin.bake_samples import (SAMPLE_TOL_N, WALK_TOL_N, SolvedSample, 
 from animajaw.skin.bake_record import provenance
 from animajaw.skin.baked import BakedSkin, face_mirror, fit_baked
 from animajaw.skin.model import SkinModel
+from animajaw.skin.modes import SkinMode
 
 from animajaw.bake.store import SampleStore, store_for
 
 log = logging.getLogger(__name__)
-DEFAULT_SAMPLES = 1500
+#: Samples a bake solves by default, per skin mode (the rest pose included): with the mirror
+#: fold and the polish, 500 open samples of the default head at 3,838 nodes hold the targets
+#: with a margin (largest held-out miss 0.038 mm, measured by ``animajaw bench skin``).
+DEFAULT_SAMPLES = {SkinMode.OPEN: 500, SkinMode.CHEWING: 200}
 CONNECT_TIMEOUT_S = 10.0
 
 
@@ -98,15 +102,17 @@ def _client(scheduler: str | None, workers: int | None):
     return Client(cluster), cluster, count
 
 
-def run_bake(face, mode: str, out, samples: int = DEFAULT_SAMPLES, scheduler: str | None = None,
+def run_bake(face, mode: str, out, samples: int | None = None, scheduler: str | None = None,
              workers: int | None = None, seed: int = 0, steps: WalkSteps = WalkSteps(),
              envelope: PoseEnvelope = PHYSIOLOGICAL, progress: bool = True,
              keep_samples: bool = False, lower_lip: str = "sealed", on_sample=None,
              clock=time.perf_counter) -> BakeResult:
-    """Bake ``face`` in skin ``mode`` to ``out`` (see the module docstring). ``on_sample``
+    """Bake ``face`` in skin ``mode`` to ``out`` (see the module docstring); ``samples``:
+    ``DEFAULT_SAMPLES`` of the mode when None. ``on_sample``
     (optional) is called with each newly solved sample after it is stored."""
     out = Path(out)
     model = SkinModel(face, mode, lower_lip=lower_lip)
+    samples = DEFAULT_SAMPLES[model.mode] if samples is None else samples
     env = envelope_for_mode(envelope, mode)
     prov = provenance(model, envelope_record(env))
     plan = plan_samples(env, samples, seed, steps)

@@ -43,8 +43,9 @@ def register(sub) -> None:
                    f"{SKIN_NODES.expected()})")
     p.add_argument("--mode", choices=tuple(SkinMode), default=SkinMode.OPEN,
                    help="skin mode (open: lips solved, to 37 degrees; chewing: lips rigid, to 18)")
-    p.add_argument("--samples", type=integer(SAMPLES), default=DEFAULT_SAMPLES, metavar="K",
-                   help=f"poses to solve, the rest pose included (default {DEFAULT_SAMPLES}, "
+    default = ", ".join(f"{n} {m}" for m, n in DEFAULT_SAMPLES.items())
+    p.add_argument("--samples", type=integer(SAMPLES), default=None, metavar="K",
+                   help=f"poses to solve, the rest pose included (default {default}; "
                    f"{limits(SAMPLES)})")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="a Dask scheduler, e.g. tcp://10.0.0.5:8786 (default: a LocalCluster here)")
