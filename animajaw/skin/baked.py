@@ -30,16 +30,17 @@ function of the pose follows (the unfolded fit missed there by 4 mm); on each ha
 smooth.
 Where the rest state is smooth across tx = 0 the fold gains little and can cost a little (a
 quick bake of the procedural head at 1,500 nodes: 0.37 mm largest held-out miss folded, 0.27 mm
-not, measured); on the MakeHuman head it is what brings the open mode near its target.
+not, measured); on the MakeHuman head at 3,838 nodes it cut the open mode's largest miss on
+held-out poses from 2.0 mm to 0.51 mm (``animajaw bench skin``).
 
 The polish: where the fit still misses its own samples by more than ``POLISH_ABOVE_M`` (on the
 MakeHuman head at 3,838 nodes: a few dozen nodes under the chin, where the buckled skin's
 state bends too sharply with the pose for any smooth function of it), those nodes and a ring
 round them (``BakedSkin.polish_nodes``) are brought to rest each frame by Newton with every
 other node held where the model puts it (``patch.SkinPatch``, a solve that costs what the
-patch does; on held-out poses it cut the largest miss from 0.91 mm to 0.07 mm, from a start
-that is already on the right branch of the buckle).
-It needs the skin model (the springs); ``baked_for`` binds it.
+patch does, from a start already on the right side of the buckle: there it took the largest
+held-out miss from 0.51 mm to 0.013 mm). It needs the skin model (the springs); ``baked_for``
+binds it.
 
 The anchors (the inner layer) are the skin model's own kinematics. ``bake_record`` has the
 provenance each bake carries and the refusal to use it with anything else; ``bake_io`` reads
