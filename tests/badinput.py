@@ -404,6 +404,7 @@ CASES = [
     case("render-audio-missing", "render {w}/audio-missing.json --out {w}/x.mp4", 1, "gone.wav"),
     case("render-audio-meta", "render {w}/audio-meta.json --out {w}/x.mp4", 1, "meta.audio", "WAV path"),
     case("render-start-nan", RT + " --start nan --out {w}/x.png", 2, "--start = 'nan'"),
+    case("render-aa-ssaa", RT + " --aa ssaa --out {w}/x.png", 2, "--aa invalid choice: 'ssaa'"),
     case("render-error-mm-0", RT + " --error-mm 0 --out {w}/x.png", 2, "--error-mm = '0'"),
     case("render-fps-0", RT + " --fps 0 --out {w}/x.png", 2, "--fps = '0'"),
     case("render-out-is-input", RT + " --out {w}/t.jsonl", 1, "t.jsonl"),

@@ -127,3 +127,93 @@ def test_demo_pictures_leave_a_movie_and_a_labelled_contact_sheet(tmp_path):
     assert sheet.shape[1] > 3 * 96 and sheet.shape[0] > 80
     tiles = contact_sheet([np.zeros((10, 20, 3), np.uint8)] * 4, ["a", "b", "c", "d"], columns=3)
     assert tiles.shape[1] == 3 * 20 + 4 * 6  # three columns and their gaps
+
+
+def test_the_encoder_thread_writes_every_frame_in_order_and_reports_a_failure():
+    """Frames go through a bounded queue to a writer on its own thread: all of them, in order,
+    even when the writer is slower than the frames come; a writer that fails makes the next
+    put (or finish) raise one line naming the file and the frame, without waiting forever on a
+    full queue."""
+    import threading
+    import time
+
+    from animajaw.render.output import EncodeError, _Encoder
+
+    written = []
+
+    def slow(image):
+        time.sleep(0.002)
+        written.append(int(image[0, 0, 0]))
+
+    enc = _Encoder(slow, "movie.mp4", depth=2)
+    for k in range(40):
+        enc.put(np.full((2, 2, 3), k, dtype=np.uint8))
+    enc.finish()
+    assert written == list(range(40))
+    assert enc.write_s > 0
+
+    def fails_at_3(image):
+        if image[0, 0, 0] == 3:
+            raise OSError("[Errno 32] Broken pipe\n(ffmpeg exited)")
+
+    enc = _Encoder(fails_at_3, "movie.mp4", depth=2)
+    raised = []
+
+    def feed():
+        try:
+            for k in range(200):
+                enc.put(np.full((2, 2, 3), k, dtype=np.uint8))
+            enc.finish()
+        except EncodeError as exc:
+            raised.append(str(exc))
+
+    feeder = threading.Thread(target=feed, daemon=True)
+    feeder.start()
+    feeder.join(10.0)
+    assert not feeder.is_alive(), "the caller hung on a failed encoder"
+    assert len(raised) == 1 and len(raised[0].splitlines()) == 1
+    assert "movie.mp4" in raised[0] and "frame 3" in raised[0] and "Broken pipe" in raised[0]
+    enc.finish(check=False)  # after a failure: returns, does not hang
+
+
+def test_a_movie_whose_encoder_fails_fails_in_one_line_and_leaves_no_file(tmp_path, models):
+    """The movie writer refuses a frame mid-movie (here: one of another size): the render
+    raises EncodeError (one line, the file and the frame named), and neither the movie nor its
+    temporary file is left behind."""
+    from animajaw.render.output import EncodeError, FrameWriter
+
+    out = tmp_path / "bad.mp4"
+    writer = FrameWriter(out, 10.0)
+    writer.append(np.zeros((48, 64, 3), dtype=np.uint8))
+    with pytest.raises(EncodeError) as err:
+        writer.append(np.zeros((32, 64, 3), dtype=np.uint8))  # frame 1: refused on the thread
+        for _ in range(20):
+            writer.append(np.zeros((48, 64, 3), dtype=np.uint8))
+        writer.close()
+    assert "bad.mp4" in str(err.value) and "frame 1" in str(err.value)
+    assert len(str(err.value).splitlines()) == 1
+    writer.discard()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_render_reports_the_time_of_each_stage(tmp_path, models):
+    from animajaw.render.output import STAGES, stages_line
+
+    track = load_track(_telemetry(tmp_path / "t.jsonl"))
+    result = render_track(track, tmp_path / "s.mp4", _opt(), models=models)
+    stages = result.extra["stages_s"]
+    assert tuple(stages) == STAGES
+    assert all(stages[k] > 0 for k in ("skin", "scene", "draw", "read-back", "encoding"))
+    assert sum(v for k, v in stages.items() if k != "encoding") <= result.wall_s
+    line = stages_line(result)
+    assert "draw" in line and "frames/s" in line and "\n" not in line
+
+
+def test_bench_render_movie_names_the_bake_it_lacks(tmp_path, monkeypatch, capsys):
+    """bench render --movie renders the scene off the cache's bakes; with none it says which
+    one to make and skips that size (exit 0: a benchmark prints, it does not fail)."""
+    monkeypatch.setenv("ANIMAJAW_CACHE_DIR", str(tmp_path / "empty"))
+    assert main(["bench", "render", "--movie", "--sizes", str(NODES), "--aa", "none"]) == 0
+    out = capsys.readouterr().out
+    assert "the default scene's movie" in out
+    assert f"animajaw bake --nodes {NODES} --mode" in out and "skipped" in out

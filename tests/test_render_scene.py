@@ -204,3 +204,67 @@ def test_every_camera_frames_the_whole_head(models, states, size, layout):
         assert rows.min() >= 0 and rows.max() < size[1] and cols.min() >= 0 and cols.max() < width, cam
         assert max(np.ptp(rows) / size[1], np.ptp(cols) / width) > 0.75, cam
     scene.close()
+
+
+def test_frame_normals_equal_the_area_weighted_sum_of_triangle_normals():
+    """VertexNormals (sparse incidence built once) against the plain scatter of every
+    triangle's cross product onto its corners, on an irregular mesh whose triangles differ in
+    size (area weighting matters), and again after the points moved."""
+    from animajaw.render.scene import VertexNormals
+
+    rng = np.random.default_rng(3)
+    pts = rng.normal(size=(60, 3))
+    tri = np.array([rng.choice(60, 3, replace=False) for _ in range(150)])
+    op = VertexNormals(tri, len(pts), sign=-1.0)
+    for moved in (pts, pts + 0.3 * rng.normal(size=pts.shape)):
+        e = moved[tri]
+        tn = np.cross(e[:, 1] - e[:, 0], e[:, 2] - e[:, 0])
+        want = np.zeros_like(moved)
+        for c in range(3):
+            np.add.at(want, tri[:, c], tn)
+        used = np.linalg.norm(want, axis=1) > 0
+        want[used] /= np.linalg.norm(want[used], axis=1, keepdims=True)
+        got = op(moved)
+        np.testing.assert_allclose(got[used], -want[used], atol=1e-12)
+        assert np.all(got[~used] == 0)
+    np.testing.assert_allclose(vertex_normals(pts, tri), -op(pts), atol=1e-12)
+
+
+def test_solid_skin_culls_its_back_faces_and_the_picture_stays_the_same(models, states):
+    """Solid, the skin's back faces are culled (the mouth's lining is in front of them wherever
+    the inside shows): the open mouth looks the same as with them drawn, to a few pixels at
+    folds; translucent, both sides are drawn."""
+    rest, closed, opened = states
+    scene = _scene(models, rest, "three-quarter")
+    actor = scene.views[0].actor
+    assert actor.prop.culling == "back"
+    scene.update(opened, FrameInfo(0.0, "commanded"))
+    culled = scene.image().astype(int)
+    actor.prop.culling = "none"
+    drawn = scene.image().astype(int)
+    changed = np.abs(culled - drawn).max(axis=2) > 0
+    assert changed.sum() <= 0.001 * changed.size
+    scene.set_opacity(0.4)
+    assert actor.prop.culling == "none"
+    scene.set_opacity(1.0)
+    assert actor.prop.culling == "back"
+    scene.close()
+
+
+def test_fxaa_is_fxaa_off_screen(models, states):
+    """anti_aliasing fxaa smooths the outline off-screen too (EGL/OSMesa windows: pyvista
+    would substitute SSAA, an earlier version none): FXAA is on, the picture differs from the
+    unsmoothed one only along edges, and no multisampling or SSAA was turned on."""
+    rest, closed, opened = states
+    plain = _scene(models, rest, "three-quarter")
+    smooth = FaceScene(models.face, rest, "single", SIZE, "three-quarter", off_screen=True,
+                       anti_aliasing="fxaa", overlay=False)
+    assert smooth.plotter.renderer.GetUseFXAA() and not plain.plotter.renderer.GetUseFXAA()
+    assert smooth.plotter.ren_win.GetMultiSamples() == 0
+    assert smooth.plotter.renderer.GetPass() is None or "SSAA" not in type(smooth.plotter.renderer.GetPass()).__name__
+    a, b = plain.image().astype(int), smooth.image().astype(int)
+    assert a.shape == b.shape == (SIZE[1], SIZE[0], 3)
+    changed = np.abs(a - b).max(axis=2) > 8
+    assert 0 < changed.sum() < 0.05 * changed.size
+    plain.close()
+    smooth.close()

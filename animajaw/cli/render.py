@@ -55,6 +55,9 @@ def register(sub) -> None:
     p.add_argument("--error-mm", type=number(ERROR_MM), default=2.0,
                    help="--source both: distance at the top of the colour scale (default 2 mm)")
     p.add_argument("--no-overlay", action="store_true", help="no text overlay")
+    p.add_argument("--aa", choices=("msaa", "fxaa", "none"), default="msaa",
+                   help="anti-aliasing: msaa (multisampling, default; most of a frame's time on a "
+                   "CPU renderer), fxaa (smoothed edges, a few ms a frame) or none")
     p.add_argument("--solver", choices=("newton", "live", "baked"), default="newton",
                    help="skin solver: newton (to rest, default), live (fixed budget) or baked "
                    "(read off the face's bakes: --bake or the cache's)")
@@ -95,7 +98,7 @@ def baked_models(nodes: int | None, mode: str, files):
 def run(args) -> int:
     from animajaw.errors import DataFileError, OptionError
     from animajaw.outputs import check_output
-    from animajaw.render.output import RenderOptions, output_kind, png_name, render_track
+    from animajaw.render.output import RenderOptions, output_kind, png_name, render_track, stages_line
     from animajaw.render.skinstream import DEFAULT_NODES
     from animajaw.render.tracks import check_poses, load_track
 
@@ -123,10 +126,12 @@ def run(args) -> int:
     opt = RenderOptions(source=source, camera=args.camera, size_px=size, fps=args.fps,
                         nodes=nodes, start_s=args.start, end_s=args.end, mode=args.mode,
                         skin_opacity=0.4 if args.xray else 1.0, error_mm_max=args.error_mm,
-                        overlay=not args.no_overlay, solver=args.solver)
+                        overlay=not args.no_overlay, solver=args.solver, anti_aliasing=args.aa)
     result = render_track(track, args.out, opt, progress=True, models=models)
     where = result.files[0] if len(result.files) == 1 else f"{len(result.files)} PNG files from {result.files[0]}"
     made = ", ".join(f"{k} {v}" for k, v in sorted(result.extra.get("solvers", {}).items()))
     print(f"{where}: {result.frames} frames at {opt.fps:g} fps, {source}, "
-          f"{opt.size_px[0]}x{opt.size_px[1]}, {result.wall_s:.1f} s; skin by {made or opt.solver}")
+          f"{opt.size_px[0]}x{opt.size_px[1]}, AA {opt.anti_aliasing}, {result.wall_s:.1f} s; skin by "
+          f"{made or opt.solver}")
+    print(f"  {stages_line(result)}")
     return 0

@@ -6,7 +6,11 @@ coordinates into the existing VTK arrays (no new actors), updates the overlay te
 "+ readback" also copies every frame back into a numpy image (what a movie needs). Skin
 positions per frame are the skin model's kinematic placement for a chewing trajectory (every
 node moves with its own anchor), computed before timing: this measures drawing only; the skin
-solvers have ``animajaw bench skin``. Benchmarks print figures; they assert nothing.
+solvers have ``animajaw bench skin``. ``--movie`` times the whole movie path instead: the
+default scene rendered to an MP4 as ``animajaw render scene.json --solver baked`` does (skin off
+the cache's bakes, scene updates, drawing, read-back, encoding on its own thread), with the
+frames per second against the scene's own 30 and each stage's share. Benchmarks print figures;
+they assert nothing.
 """
 
 from __future__ import annotations
@@ -35,6 +39,10 @@ def add_arguments(parser) -> None:
                         help="anti-aliasing modes to time, comma separated (fxaa, none, msaa, ssaa)")
     parser.add_argument("--layout", default="single", choices=("single", "both"),
                         help="one view, or commanded and read-back side by side")
+    parser.add_argument("--movie", action="store_true",
+                        help="time the movie path: the default scene to an MP4 at 30 fps with the "
+                        "baked skin (bakes from the cache: animajaw bake --nodes N --mode open|chewing "
+                        "--cache), per anti-aliasing mode, with each stage's ms a frame")
 
 
 def _poses(n: int):
@@ -89,10 +97,13 @@ def run(args, say) -> int:
     w, h = args.size
     sizes = list(args.sizes)
     modes = list(args.aa)
-    say(f"animajaw bench render: {w}x{h} off-screen, layout {args.layout}, {args.frames} frames "
-          f"per case, VTK window {os.environ.get('VTK_DEFAULT_OPENGL_WINDOW', 'auto')}, "
+    what = "the default scene's movie (MP4, 30 fps)" if args.movie else \
+        f"layout {args.layout}, {args.frames} frames per case"
+    say(f"animajaw bench render: {w}x{h} off-screen, {what}, VTK window {os.environ.get('VTK_DEFAULT_OPENGL_WINDOW', 'auto')}, "
           f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs (shared: figures "
           "drop when other processes run)")
+    if args.movie:
+        return _movies(args, say, sizes, modes)
     for n in sizes:
         models = FaceModels(n)
         face = models.face
@@ -106,4 +117,34 @@ def run(args, say) -> int:
             say(f"  {face.n_nodes:6d} skin nodes ({tris} triangles), AA {aa:5s}: "
                   f"{fps_render:6.1f} fps render, {fps_read:6.1f} fps render + readback "
                   f"({window}; actors added during the run: {grew + grew2})")
+    return 0
+
+
+def _movies(args, say, sizes, modes) -> int:
+    """``--movie``: the default scene rendered to a temporary MP4 for each size and mode."""
+    import tempfile
+    from pathlib import Path
+
+    from animajaw.motions.source import load_motion
+    from animajaw.render.output import RenderOptions, render_track, stages_line
+    from animajaw.render.skinstream import FaceModels, find_bakes
+    from animajaw.render.tracks import track_from_trajectory
+
+    track = track_from_trajectory(load_motion("scene", [], None))
+    seconds = float(track.t_s[-1] - track.t_s[0])
+    for n in sizes:
+        models = FaceModels(n)
+        missing = find_bakes(models, "auto")
+        if missing:
+            say(f"  {models.face.n_nodes:6d} skin nodes: no bake in {', '.join(missing)} mode in the "
+                f"cache (animajaw bake --nodes {n} --mode {missing[0]} --cache): skipped")
+            continue
+        for aa in modes:
+            opt = RenderOptions(source="commanded", size_px=tuple(args.size), fps=30.0,
+                                nodes=models.face.n_nodes, solver="baked", anti_aliasing=aa)
+            with tempfile.TemporaryDirectory(prefix="animajaw-bench-") as tmp:
+                result = render_track(track, Path(tmp) / "scene.mp4", opt, models=models)
+            say(f"  {models.face.n_nodes:6d} skin nodes, AA {aa:5s}: the {seconds:.1f} s scene's "
+                f"{result.frames} frames in {result.wall_s:.1f} s ({seconds / result.wall_s:.2f}x real "
+                f"time); {stages_line(result)}")
     return 0

@@ -10,6 +10,8 @@ file for a single frame (``--start`` = ``--end``), else one PNG per frame named
 from __future__ import annotations
 
 import logging
+import queue
+import threading
 import time
 from collections import Counter
 from dataclasses import dataclass, field
@@ -17,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from animajaw.errors import DataFileError
+from animajaw.errors import AnimajawError, DataFileError
 from animajaw.kinematics.pose import JawPose
 from animajaw.render.scene import CAMERAS, FaceScene, FrameInfo
 from animajaw.render.skinstream import DEFAULT_NODES, FaceModels, SkinStream
@@ -26,6 +28,11 @@ from animajaw.render.tracks import SOURCES, PoseTrack
 log = logging.getLogger(__name__)
 MOVIE_SUFFIXES = (".mp4", ".mkv", ".mov", ".avi")
 LABELS = {"commanded": "commanded", "readback": "read-back"}
+#: the stages of a frame timed by ``render_track`` (``RenderResult.extra["stages_s"]``): the skin
+#: (solver or bake), writing it into the scene, drawing, reading the image back, and waiting for
+#: the encoder's queue; "encoding" is the encoder thread's own time, overlapping the others
+#: (for a movie: handing frames to ffmpeg, which encodes them in a process of its own)
+STAGES = ("skin", "scene", "draw", "read-back", "encoder wait", "encoding")
 
 
 @dataclass(frozen=True)
@@ -93,6 +100,7 @@ class TrackRenderer:
         self.streams = {s: SkinStream(self.models, opt.mode, opt.solver, fallback=opt.fallback)
                         for s in needed}
         self.solvers: Counter = Counter()  # frames made by each solver
+        self.stages_s: Counter = Counter()  # seconds spent in each of STAGES
         rest = next(iter(self.streams.values())).rest()
         self.scene = FaceScene(self.models.face, rest, "both" if opt.source == "both" else "single",
                                opt.size_px, opt.camera, off_screen=off_screen,
@@ -114,7 +122,14 @@ class TrackRenderer:
 
     def show(self, i: int) -> None:
         """Put frame ``i`` into the scene (no render)."""
+        t0 = time.perf_counter()
         states = self.states(i)
+        t1 = time.perf_counter()
+        self._update(i, states)
+        self.stages_s["skin"] += t1 - t0
+        self.stages_s["scene"] += time.perf_counter() - t1
+
+    def _update(self, i: int, states: dict) -> None:
         if self.opt.source == "both":
             cmd, rb = states["commanded"], states["readback"]
             self.scene.update(cmd, self.info(i, "commanded", cmd), rb,
@@ -125,7 +140,13 @@ class TrackRenderer:
 
     def image(self, i: int) -> np.ndarray:
         self.show(i)
-        return self.scene.image()
+        t0 = time.perf_counter()
+        self.scene.render()
+        t1 = time.perf_counter()
+        image = self.scene.read()
+        self.stages_s["draw"] += t1 - t0
+        self.stages_s["read-back"] += time.perf_counter() - t1
+        return image
 
     def close(self) -> None:
         self.scene.close()
@@ -175,15 +196,75 @@ def png_name(out, i: int, single: bool = False) -> Path:
     return path / f"frame_{i:05d}.png"
 
 
+class EncodeError(AnimajawError):
+    """A frame could not be written (the encoder failed): one line naming the file and frame."""
+
+
+class _Encoder:
+    """Runs ``write(image)`` for every frame on a thread of its own, in order, through a queue
+    of at most ``depth`` frames: the next frame is drawn while this one is encoded (imageio's
+    pipe to ffmpeg, which encodes in its own process; PNG compression). A failure is kept and
+    raised as an ``EncodeError`` by the next ``put`` or by ``finish``; after it the thread
+    drops what it is given, so that ``put`` never waits on a thread that stopped writing."""
+
+    def __init__(self, write, what: str, depth: int = 4):
+        self._write = write
+        self._what = what
+        self._queue: queue.Queue = queue.Queue(maxsize=depth)
+        self._error: BaseException | None = None
+        self._failed_at = -1
+        self.wait_s = 0.0  # the caller's time blocked on a full queue
+        self.write_s = 0.0  # the thread's time writing
+        self._thread = threading.Thread(target=self._run, name="animajaw-encoder", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        k = 0
+        while True:
+            image = self._queue.get()
+            if image is None:
+                return
+            if self._error is None:
+                t0 = time.perf_counter()
+                try:
+                    self._write(image)
+                except BaseException as exc:  # noqa: BLE001 - raised in the caller's thread
+                    self._error, self._failed_at = exc, k
+                self.write_s += time.perf_counter() - t0
+            k += 1
+
+    def _check(self) -> None:
+        if self._error is not None:
+            why = " ".join(str(self._error).split())[:300] or type(self._error).__name__
+            raise EncodeError(f"writing {self._what} failed at frame {self._failed_at}: {why}") from self._error
+
+    def put(self, image: np.ndarray) -> None:
+        self._check()
+        t0 = time.perf_counter()
+        self._queue.put(image)
+        self.wait_s += time.perf_counter() - t0
+
+    def finish(self, check: bool = True) -> None:
+        """Wait until every frame is written (``check``: raise the failure, if any)."""
+        if self._thread.is_alive():
+            self._queue.put(None)
+            self._thread.join()
+        if check:
+            self._check()
+
+
 class FrameWriter:
     """Appends (h, w, 3) uint8 frames to a movie, a GIF or PNG files; ``close()`` finishes it.
 
     Nothing appears at ``out`` until ``close()``: a movie or GIF is written under a temporary
     name beside it and renamed at the end, PNG frames are staged in a hidden folder and moved in
     together (:mod:`animajaw.outputs`); ``discard()`` (after a failure) removes what was written,
-    so an earlier file of that name is left as it was."""
+    so an earlier file of that name is left as it was. Frames are encoded on a thread of their
+    own (``_Encoder``, ``threaded``): a failure surfaces as an ``EncodeError`` at a later
+    ``append`` or at ``close``."""
 
-    def __init__(self, out, fps: float, kind: str | None = None, single: bool = False, sound=None):
+    def __init__(self, out, fps: float, kind: str | None = None, single: bool = False, sound=None,
+                 threaded: bool = True):
         import imageio.v2 as iio
 
         from animajaw.outputs import StagedFiles, TempOutput
@@ -196,35 +277,56 @@ class FrameWriter:
         self.count = 0
         self._iio = iio
         self._writer = None
+        self._encoder = None
         if self.kind == "pattern":
             self._staged = StagedFiles(png_name(self.out, 0, single).parent)
-            return
-        self._temp = TempOutput(self.out)
-        try:
-            if self.kind == "movie":
-                # H.264 in yuv420p needs even sizes: frames are padded by a pixel when odd
-                self._writer = iio.get_writer(self._temp.tmp, format="FFMPEG", fps=fps, codec="libx264",
-                                              quality=7, pixelformat="yuv420p", macro_block_size=1)
-            else:
-                self._writer = iio.get_writer(self._temp.tmp, format="GIF", mode="I",
-                                              duration=1000.0 / fps, loop=0)
-        except BaseException:
-            self._temp.discard()
-            raise
+        else:
+            self._temp = TempOutput(self.out)
+            try:
+                if self.kind == "movie":
+                    # H.264 in yuv420p needs even sizes: frames are padded by a pixel when odd
+                    self._writer = iio.get_writer(self._temp.tmp, format="FFMPEG", fps=fps, codec="libx264",
+                                                  quality=7, pixelformat="yuv420p", macro_block_size=1)
+                else:
+                    self._writer = iio.get_writer(self._temp.tmp, format="GIF", mode="I",
+                                                  duration=1000.0 / fps, loop=0)
+            except BaseException:
+                self._temp.discard()
+                raise
+        if threaded:
+            self._encoder = _Encoder(self._write, str(self.out))
+
+    def _write(self, item) -> None:
+        if self.kind == "pattern":
+            name, image = item
+            self._iio.imwrite(self._staged.path(name), image)
+        else:
+            self._writer.append_data(item)
+
+    @property
+    def stages_s(self) -> dict:
+        """{"encoder wait": s, "encoding": s} so far (zeros unthreaded)."""
+        e = self._encoder
+        return {"encoder wait": e.wait_s if e else 0.0, "encoding": e.write_s if e else 0.0}
 
     def append(self, image: np.ndarray) -> None:
         if self.kind == "pattern":
-            name = png_name(self.out, self.count, self.single).name
-            self._iio.imwrite(self._staged.path(name), image)
+            item = (png_name(self.out, self.count, self.single).name, image)
         else:
             if self.kind == "movie" and (image.shape[0] % 2 or image.shape[1] % 2):
                 image = np.pad(image, ((0, image.shape[0] % 2), (0, image.shape[1] % 2), (0, 0)),
                                mode="edge")
-            self._writer.append_data(image)
+            item = image
+        if self._encoder is not None:
+            self._encoder.put(item)
+        else:
+            self._write(item)
         self.count += 1
 
     def close(self) -> list[Path]:
         """Finish the file(s) and put them in place; the list of files written."""
+        if self._encoder is not None:
+            self._encoder.finish()
         if self.kind == "pattern":
             if not self._staged.done:
                 self.files = self._staged.commit()
@@ -246,6 +348,8 @@ class FrameWriter:
 
     def discard(self) -> None:
         """Give up: close the writer and remove what was written."""
+        if self._encoder is not None:
+            self._encoder.finish(check=False)
         if self.kind == "pattern":
             self._staged.discard()
             return
@@ -293,8 +397,20 @@ def render_track(track: PoseTrack, out, opt: RenderOptions, progress: bool = Fal
         raise
     finally:
         renderer.close()
+    stages = {**renderer.stages_s, **writer.stages_s}
     return RenderResult(Path(out), tuple(files), len(frames), clock() - t0,
-                        {"solvers": dict(renderer.solvers)})
+                        {"solvers": dict(renderer.solvers),
+                         "stages_s": {k: float(stages.get(k, 0.0)) for k in STAGES}})
+
+
+def stages_line(result: RenderResult) -> str:
+    """The per-frame time of each stage of a render (``STAGES``), in ms, as one line."""
+    stages = result.extra.get("stages_s", {})
+    n = max(result.frames, 1)
+    parts = [f"{k} {1e3 * stages.get(k, 0.0) / n:.1f}" for k in STAGES if k != "encoding"]
+    return (f"ms a frame: {', '.join(parts)} (the encoder thread's writes "
+            f"{1e3 * stages.get('encoding', 0.0) / n:.1f}, overlapped); "
+            f"{result.frames / max(result.wall_s, 1e-9):.1f} frames/s overall")
 
 
 def track_from_poses(t_s, commanded, readback=None) -> PoseTrack:

@@ -95,17 +95,39 @@ def overlay_text(info: FrameInfo, state: SkinState, max_error_mm: float | None =
 
 
 def vertex_normals(points: np.ndarray, triangles: np.ndarray, sign: float = 1.0) -> np.ndarray:
-    """(n, 3) unit vertex normals (area weighted); bincount, not np.add.at (several times
-    faster, this runs every frame)."""
-    p = points[triangles]
-    tn = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-    n = len(points)
-    out = np.empty((n, 3))
-    flat = triangles.ravel()
-    for axis in range(3):
-        out[:, axis] = np.bincount(flat, weights=np.repeat(tn[:, axis], 3), minlength=n)
-    out *= sign / np.maximum(np.linalg.norm(out, axis=1, keepdims=True), 1e-300)
-    return out
+    """(n, 3) unit vertex normals (area weighted) of ``points`` on ``triangles``."""
+    return VertexNormals(triangles, len(points), sign)(points)
+
+
+class VertexNormals:
+    """Area-weighted unit vertex normals of one triangulation whose points move every frame:
+    the node-by-triangle incidence is a sparse matrix built once, so a frame costs the
+    triangles' cross products and one sparse product (1.6x faster than scattering with
+    bincount at 15k nodes)."""
+
+    def __init__(self, triangles: np.ndarray, n_points: int, sign: float = 1.0):
+        from scipy.sparse import csr_matrix
+
+        self.triangles = np.asarray(triangles, dtype=np.int64)
+        self.sign = float(sign)
+        t = len(self.triangles)
+        self._corners = [np.ascontiguousarray(self.triangles[:, c]) for c in range(3)]
+        self._incidence = csr_matrix((np.ones(3 * t), (self.triangles.ravel(), np.repeat(np.arange(t), 3))),
+                                     shape=(int(n_points), t))
+
+    def __call__(self, points: np.ndarray) -> np.ndarray:
+        p = np.asarray(points, dtype=float)
+        a = p[self._corners[0]]
+        e1 = p[self._corners[1]] - a
+        e2 = p[self._corners[2]] - a
+        tn = np.empty_like(e1)  # e1 x e2, by components (np.cross is slower)
+        tn[:, 0] = e1[:, 1] * e2[:, 2] - e1[:, 2] * e2[:, 1]
+        tn[:, 1] = e1[:, 2] * e2[:, 0] - e1[:, 0] * e2[:, 2]
+        tn[:, 2] = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+        out = np.asarray(self._incidence @ tn)
+        length = np.sqrt(np.einsum("ij,ij->i", out, out))
+        out *= (self.sign / np.maximum(length, 1e-300))[:, None]
+        return out
 
 
 def _faces(triangles: np.ndarray) -> np.ndarray:
@@ -163,9 +185,9 @@ class _View:
         # inside of the skin, drawn dark (the mouth's interior, seen between the lips)
         if np.sum(vertex_normals(rest.skin_m, self.triangles) * out) < 0:
             self.triangles = self.triangles[:, ::-1].copy()
-        self.sign = 1.0
+        self.normals = VertexNormals(self.triangles, len(rest.skin_m))
         self.skin = pv.PolyData(rest.skin_m.copy(), _faces(self.triangles))
-        self.skin.point_data["Normals"] = vertex_normals(rest.skin_m, self.triangles, self.sign)
+        self.skin.point_data["Normals"] = self.normals(rest.skin_m)
         self.skin.point_data.active_normals_name = "Normals"
         material = dict(smooth_shading=False, ambient=0.18, diffuse=0.82, specular=0.12,
                         specular_power=18.0, opacity=opacity, show_scalar_bar=False,
@@ -227,13 +249,18 @@ class _View:
         the lips' inner faces are hidden (they would hide the bones they cover)."""
         self.actor.prop.opacity = opacity
         solid = opacity >= 1.0
+        # solid, the skin's back faces never show: wherever the inside can be seen (through
+        # the mouth) the lining is in front of them; culling them saves a fifth of the skin's
+        # drawing (measured: 1-3 pixels of a 640x480 frame change, where a back face peeked
+        # through at a fold); translucent, both sides show
+        self.actor.prop.culling = "back" if solid else "none"
         self.mouth.set_visible(solid)
         for actor, xray in self.part_actors:
             actor.SetVisibility(xray is None or xray != solid)
 
     def update(self, state: SkinState, text: str, distance_mm: np.ndarray | None = None) -> None:
         self.skin.points[:] = state.skin_m
-        self.skin.point_data["Normals"][:] = vertex_normals(state.skin_m, self.triangles, self.sign)
+        self.skin.point_data["Normals"][:] = self.normals(state.skin_m)
         if self.coloured and distance_mm is not None:
             self.skin.point_data["distance_mm"][:] = distance_mm
         # mark only the changed arrays: the triangles (index buffers) are not uploaded again
@@ -273,15 +300,16 @@ class FaceScene:
         shape = (1, 2) if layout == "both" else (1, 1)
         self.plotter = pv.Plotter(off_screen=off_screen, window_size=self.size, shape=shape,
                                   border=False, lighting="none", title=title)
-        window = type(self.plotter.ren_win).__name__
-        if anti_aliasing == "fxaa" and window in (backend.EGL_WINDOW, backend.OSMESA_WINDOW):
-            # VTK's FXAA does not work in EGL/OSMesa windows and pyvista would substitute
-            # SSAA (several times slower on a CPU renderer): no smoothing instead
-            anti_aliasing = "none"
         if anti_aliasing in ("none", "fxaa"):
             self.plotter.disable_anti_aliasing()
-        if anti_aliasing in ("fxaa", "ssaa"):
-            self.plotter.enable_anti_aliasing(anti_aliasing)
+        if anti_aliasing == "fxaa":
+            # set on VTK's renderers directly: pyvista substitutes SSAA (4x the drawing on a
+            # CPU renderer) in EGL and OSMesa windows, where VTK 9.7's FXAA works (measured: the
+            # head's outline smoothed like multisampling's for about a fifth of its cost)
+            for renderer in self.plotter.renderers:
+                renderer.SetUseFXAA(True)
+        if anti_aliasing == "ssaa":
+            self.plotter.enable_anti_aliasing("ssaa")
         self.anti_aliasing = anti_aliasing
         self.views = []
         for col in range(shape[1]):
@@ -364,6 +392,10 @@ class FaceScene:
     def image(self) -> np.ndarray:
         """(height, width, 3) uint8 of the current frame (renders it)."""
         self.render()
+        return self.read()
+
+    def read(self) -> np.ndarray:
+        """(height, width, 3) uint8 of the frame last rendered (read back, not rendered again)."""
         return np.asarray(self.plotter.screenshot(return_img=True))[..., :3].copy()
 
     def close(self) -> None:
