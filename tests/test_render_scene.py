@@ -268,3 +268,37 @@ def test_fxaa_is_fxaa_off_screen(models, states):
     assert 0 < changed.sum() < 0.05 * changed.size
     plain.close()
     smooth.close()
+
+
+def test_closed_parts_cull_their_inside_and_open_ones_do_not(models, states):
+    """inside_faces: a closed outward-wound piece culls back faces, the same wound inwards
+    front faces, an open surface or pieces wound both ways nothing; the scene's teeth (closed
+    pieces) cull, its linings (open) do not, and the picture with the open mouth is the same
+    as with every side drawn, to a few pixels."""
+    pv = pytest.importorskip("pyvista")
+    from animajaw.render.scene import inside_faces
+
+    sphere = pv.Sphere(radius=0.1)
+    pts = np.asarray(sphere.points)
+    tri = np.asarray(sphere.faces).reshape(-1, 4)[:, 1:]
+    assert inside_faces(pts, tri) == "back"
+    assert inside_faces(pts, tri[:, ::-1]) == "front"
+    assert inside_faces(pts, tri[1:]) == "none"  # a hole
+    two = np.vstack([pts, pts + 1.0])
+    assert inside_faces(two, np.vstack([tri, tri[:, ::-1] + len(pts)])) == "none"
+    assert inside_faces(two, np.vstack([tri, tri + len(pts)])) == "back"
+
+    rest, closed, opened = states
+    scene = _scene(models, rest, "three-quarter")
+    view = scene.views[0]
+    culling = {name: actor.prop.culling for (actor, _), name in
+               zip(view.part_actors, [p.name for p in models.face.bones])}
+    assert culling["upper_teeth"] == "back" and culling["palate"] == "none"
+    scene.update(opened, FrameInfo(0.0, "commanded"))
+    culled = scene.image().astype(int)
+    for actor, _ in view.part_actors:
+        actor.prop.culling = "none"
+    drawn = scene.image().astype(int)
+    changed = np.abs(culled - drawn).max(axis=2) > 0
+    assert changed.sum() <= 0.001 * changed.size
+    scene.close()

@@ -130,6 +130,35 @@ class VertexNormals:
         return out
 
 
+def inside_faces(points: np.ndarray, triangles: np.ndarray) -> str:
+    """The side of a rigid part's triangles that can never be seen from outside it, for VTK's
+    culling: "back" when every piece (connected component) of the part is closed (each edge
+    shared by two triangles) and wound outwards, "front" when every piece is closed and wound
+    inwards, "none" otherwise (an open surface, or mixed windings: both sides may show)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    tri = np.asarray(triangles, dtype=np.int64)
+    pts = np.asarray(points, dtype=float)
+    half = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
+    _, count = np.unique(np.sort(half, axis=1), axis=0, return_counts=True)
+    if len(tri) == 0 or np.any(count != 2):
+        return "none"
+    n = len(pts)
+    links = coo_matrix((np.ones(len(half)), (half[:, 0], half[:, 1])), shape=(n, n))
+    _, label = connected_components(links, directed=False)
+    piece = label[tri[:, 0]]
+    signs = set()
+    for c in np.unique(piece):
+        corners = pts[tri[piece == c]]
+        rel = corners - corners.reshape(-1, 3).mean(axis=0)
+        volume = np.einsum("ij,ij->", rel[:, 0], np.cross(rel[:, 1] - rel[:, 0], rel[:, 2] - rel[:, 0]))
+        signs.add(bool(volume > 0))
+    if len(signs) != 1:
+        return "none"
+    return "back" if signs.pop() else "front"
+
+
 def _faces(triangles: np.ndarray) -> np.ndarray:
     tri = np.asarray(triangles, dtype=np.int64)
     return np.hstack([np.full((len(tri), 1), 3, dtype=np.int64), tri]).ravel()
@@ -228,6 +257,9 @@ class _View:
                                          show_scalar_bar=False, **style)
             else:
                 actor = plotter.add_mesh(mesh, color=colour, interpolation="gouraud", **style)
+            # a closed part's inside never shows: not drawing it saves its rasterising (the
+            # picture the same to a few pixels, measured)
+            actor.prop.culling = inside_faces(points, part.triangles)
             self.part_actors.append((actor, xray))
             self.bones[part.name] = mesh
             if part.carrier == "jaw":  # the skull's parts never move: written once
