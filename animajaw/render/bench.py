@@ -41,8 +41,8 @@ def add_arguments(parser) -> None:
                         help="one view, or commanded and read-back side by side")
     parser.add_argument("--movie", action="store_true",
                         help="time the movie path: the default scene to an MP4 at 30 fps with the "
-                        "baked skin (bakes from the cache: animajaw bake --nodes N --mode open|chewing "
-                        "--cache), per anti-aliasing mode, with each stage's ms a frame")
+                        "baked skin (the bakes that animajaw bake puts in the cache, one for each size "
+                        "and skin mode), per anti-aliasing mode, with each stage's ms a frame")
 
 
 def _poses(n: int):
