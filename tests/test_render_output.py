@@ -129,6 +129,36 @@ def test_demo_pictures_leave_a_movie_and_a_labelled_contact_sheet(tmp_path):
     assert tiles.shape[1] == 3 * 20 + 4 * 6  # three columns and their gaps
 
 
+def test_the_demo_falls_back_to_a_gif_when_ffmpeg_fails_at_the_last_frame(tmp_path, monkeypatch):
+    """The movie's frames are encoded behind the drawing: a failure at the last one shows at
+    close, and the demo still falls back to a GIF of every frame (as for one mid-way)."""
+    from animajaw.render import output
+
+    real = output.FrameWriter._write
+    written = {"movie": 0}
+
+    def fails_last(self, item):
+        if self.kind == "movie":
+            written["movie"] += 1
+            if written["movie"] == 9:
+                raise OSError("ffmpeg: broken pipe")
+        real(self, item)
+
+    monkeypatch.setattr(output.FrameWriter, "_write", fails_last)
+    path = _telemetry(tmp_path / "telemetry.jsonl", seconds=0.9)
+    files = demo_pictures(path, tmp_path, nodes=NODES, fps=10.0, size=(96, 80))
+    assert written["movie"] == 9
+    assert files["movie"].name == "skin.gif" and not (tmp_path / "skin.mp4").exists()
+    assert _gif_frames(files["movie"]) == 9
+
+
+def _gif_frames(path) -> int:
+    from PIL import Image
+
+    with Image.open(path) as gif:
+        return gif.n_frames
+
+
 def test_the_encoder_thread_writes_every_frame_in_order_and_reports_a_failure():
     """Frames go through a bounded queue to a writer on its own thread: all of them, in order,
     even when the writer is slower than the frames come; a writer that fails makes the next

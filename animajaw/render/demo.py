@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from animajaw.render.output import FrameWriter, RenderOptions, TrackRenderer
+from animajaw.render.output import EncodeError, FrameWriter, RenderOptions, TrackRenderer
 from animajaw.render.tracks import PoseTrack, key_frames, load_track
 
 log = logging.getLogger(__name__)
@@ -128,7 +128,15 @@ def demo_pictures(telemetry_path, out_dir, *, source: str = "readback", nodes: i
                 writer.discard()
                 renderer.close()
                 return _gif_fallback(frames, opt, out_dir, wanted, models)
-        writer.close()
+        try:
+            writer.close()
+        except EncodeError as exc:  # ffmpeg failed at one of the last frames (encoded behind)
+            if writer.kind != "movie":
+                raise
+            log.warning("MP4 writing failed (%s); writing a GIF instead", exc)
+            writer.discard()
+            renderer.close()
+            return _gif_fallback(frames, opt, out_dir, wanted, models)
     except BaseException:
         writer.discard()
         raise
