@@ -73,9 +73,11 @@ MIRROR_TOL_M = 2.5e-4
 #: node by this fraction of its jaw's motion, 0.06 mm at the chin wide open (the MakeHuman
 #: head's jaw weights are symmetric to 3.5e-4).
 MIRROR_TOL_WEIGHT = 1e-3
-#: Nodes the fit misses a sample by more than this (m), with a ring round them, are polished
-#: (a third of the product's 0.3 mm target).
-POLISH_ABOVE_M = 1e-4
+#: Nodes the fit misses a sample by more than this (m), with a ring round them, are polished:
+#: half the product's 0.3 mm target (held-out poses were missed by 0.9-1.3x the samples'
+#: largest miss in the bakes measured, so a fit within this needs no polish, and the polish
+#: costs a few milliseconds a frame).
+POLISH_ABOVE_M = 1.5e-4
 #: The polish's rest tolerance (N): the animation's (``SkinSimulator``'s default).
 POLISH_TOL_N = 1e-5
 #: ``JawPose.as_array`` index of the lateral shift tx, the one channel the mirror negates.
