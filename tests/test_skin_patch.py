@@ -82,9 +82,10 @@ def test_polish_nodes_are_the_missed_ones_and_their_ring():
 
 
 def test_the_polish_brings_its_nodes_nearer_newton_and_leaves_the_rest(solved):
-    """A deliberately coarse fit (20 samples, degree 1) misses by millimetres; bound to the
-    model, its polished nodes end nearer Newton's rest state at a pose it was not fitted to, and
-    every other node is where the fit put it."""
+    """A deliberately coarse fit (20 samples, degree 1) misses by millimetres, over too much of
+    the skin to be polished. Given the nodes it misses worst to polish and bound to the model,
+    those end nearer Newton's rest state at a pose it was not fitted to, and every other node is
+    where the fit put it."""
     from animajaw.kinematics.envelope import PHYSIOLOGICAL
     from animajaw.skin.bake_samples import SampleSolver, envelope_for_mode, plan_samples, solve_plan
 
@@ -95,7 +96,14 @@ def test_the_polish_brings_its_nodes_nearer_newton_and_leaves_the_rest(solved):
     skins = np.stack([model.compose(model.kinematic_positions(JawPose.from_array(p)), s.x_free)[: model.n_skin]
                       for p, s in zip(plan.poses, states)])
     baked = fit_baked({}, plan.poses, skins, skins[0], model.face.triangles, max_degree=1)
-    assert baked.polish_nodes.size > 0 and baked.polish is None
+    # so coarse a fit misses too much of the skin for a polish: it gets none, and says so
+    assert baked.polish_nodes.size == 0 and baked.record["missed_nodes"] > 0.02 * model.n_skin
+    assert np.array_equal(baked.bind(model).skin(POSE), baked.fitted(POSE))
+    # polish the nodes it misses worst at this pose (and their ring)
+    miss = np.linalg.norm(baked.fitted(POSE) - ref[: model.n_skin], axis=1)
+    miss[model.kinematic] = 0.0
+    baked.polish_nodes = polish_nodes(miss, model.face.triangles, above_m=np.sort(miss)[-8])
+    baked.polish = None
     fitted = baked.fitted(POSE)
     assert np.array_equal(baked.skin(POSE), fitted)  # unbound: the fit alone
     polished = baked.bind(model).skin(POSE)

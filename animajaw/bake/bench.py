@@ -183,7 +183,7 @@ def _speed(sims: dict, args, say) -> None:
                      skin_bench_poses(sim.baked.envelope(), max(args.frames, 30))]
             for p in poses[:5]:
                 sim.baked.skin(p)
-            t_skin, t_display = [], []
+            t_skin, t_display, t_fit = [], [], []
             for p in poses:
                 t0 = time.perf_counter()
                 skin = sim.baked.skin(p)
@@ -191,11 +191,17 @@ def _speed(sims: dict, args, say) -> None:
                 sim.baked.folded(skin)
                 t_display.append(time.perf_counter() - t0)
                 t_skin.append(t1 - t0)
+                t0 = time.perf_counter()
+                sim.baked.fitted(p)
+                t_fit.append(time.perf_counter() - t0)
             newton = SkinSimulator(sim.model, "newton", tol_n=args.tol, clock=time.perf_counter)
             t_newton = [newton.step(p).diagnostics.wall_s for p in poses[: min(len(poses), 10)]]
             med, med_n = float(np.median(t_skin)), float(np.median(t_newton))
+            polish = sim.baked.polish
+            parts = (f"the fit {np.median(t_fit) * 1e3:.3f} ms, the polish of "
+                     f"{polish.nodes.size} nodes the rest; " if polish is not None else "no polish; ")
             say(f"  {mode:8s} speed on one core: baked {med * 1e3:.3f} ms a frame (median of "
-                f"{len(poses)}, worst {max(t_skin) * 1e3:.3f}; with the fold count "
+                f"{len(poses)}, worst {max(t_skin) * 1e3:.3f}; {parts}with the fold count "
                 f"{np.median(t_display) * 1e3:.3f}), newton {med_n * 1e3:.1f} ms: newton / baked "
                 f"{med_n / med:.0f}x")
     finally:

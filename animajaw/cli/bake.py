@@ -104,6 +104,14 @@ def run(args) -> int:
           f"{result.per_sample_s:.3f} s a sample; {result.task_s / max(result.solved, 1):.3f} s "
           f"of solving a sample in the workers, {result.solves / max(result.solved, 1):.1f} "
           f"Newton solves a sample; fit {result.fit_s:.1f} s")
+    if rec["polish_nodes"]:
+        print(f"polish: the {rec['polish_nodes']} nodes the fit misses by more than "
+              f"{rec['polish_above_m'] * 1e3:g} mm (with a ring round them) are brought to rest "
+              "each frame")
+    elif rec["missed_nodes"]:
+        print(f"animajaw bake: warning: the fit misses {rec['missed_nodes']} of {face.n_nodes} "
+              f"nodes by more than {rec['polish_above_m'] * 1e3:g} mm, too many to polish; bake "
+              f"more samples (--samples, {result.samples} now)", file=sys.stderr)
     if result.unconverged:
         print(f"animajaw bake: warning: {result.unconverged} samples did not reach the tolerance "
               "and were left out of the fit", file=sys.stderr)

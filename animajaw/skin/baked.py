@@ -40,7 +40,8 @@ round them (``BakedSkin.polish_nodes``) are brought to rest each frame by Newton
 other node held where the model puts it (``patch.SkinPatch``, a solve that costs what the
 patch does, from a start already on the right side of the buckle: there it took the largest
 held-out miss from 0.51 mm to 0.013 mm). It needs the skin model (the springs); ``baked_for``
-binds it.
+binds it. A fit that misses more than ``MAX_POLISH_SHARE`` of the skin gets no polish (too few
+samples: more are the remedy; ``animajaw bake`` says so).
 
 The anchors (the inner layer) are the skin model's own kinematics. ``bake_record`` has the
 provenance each bake carries and the refusal to use it with anything else; ``bake_io`` reads
@@ -78,6 +79,10 @@ MIRROR_TOL_WEIGHT = 1e-3
 #: largest miss in the bakes measured, so a fit within this needs no polish, and the polish
 #: costs a few milliseconds a frame).
 POLISH_ABOVE_M = 1.5e-4
+#: At most this share of the skin is polished: a fit that misses more is too coarse (too few
+#: samples) for a polish, which would then cost what Newton does (a 40-sample bake at 60,964
+#: nodes missed 14,528 nodes: 6 s a frame), so it gets none and the bake says so.
+MAX_POLISH_SHARE = 0.02
 #: The polish's rest tolerance (N): the animation's (``SkinSimulator``'s default).
 POLISH_TOL_N = 1e-5
 #: ``JawPose.as_array`` index of the lateral shift tx, the one channel the mirror negates.
@@ -226,6 +231,8 @@ class BakedSkin:
         self.rest_skin_m = np.asarray(rest_skin_m, dtype=float)
         self.triangles = np.asarray(triangles, dtype=np.int64)
         self._inverse = np.argsort(self.order)
+        # node i of a mirrored frame is the image of node partner[i]: one gather does both
+        self._mirror_inverse = None if fold is None else self._inverse[fold.partner]
         self._blocks = []  # per patch: (output slice, weight slice, (K_p, 3 n_p) view)
         at = 0
         for p in range(len(self.node_start) - 1):
@@ -293,8 +300,12 @@ class BakedSkin:
         out = self.mean.copy()
         for rows, modes, block in self._blocks:
             out[rows] += w[modes] @ block
-        out = out.reshape(-1, 3)[self._inverse]
-        return self.fold.mirrored(out) if mirror else out
+        if not mirror:
+            return out.reshape(-1, 3)[self._inverse]
+        out = out.reshape(-1, 3)[self._mirror_inverse]  # the patch order undone and mirrored
+        out[:, 0] *= -1.0
+        out += self.fold.offset_m
+        return out
 
     def _normals(self, points: np.ndarray) -> np.ndarray:
         """(3, F) triangle normals (unnormalised), float32."""
@@ -375,10 +386,12 @@ def fit_baked(record: dict, poses: np.ndarray, skins: np.ndarray, rest_skin_m, t
                  tol_m, nodes_per_patch)
     dist = np.stack([np.linalg.norm(model.fitted(JawPose.from_array(p)) - s, axis=1)
                      for p, s in zip(np.asarray(poses, dtype=float), skins)])
-    model.polish_nodes = polish_nodes(dist.max(axis=0), triangles)
+    missed = polish_nodes(dist.max(axis=0), triangles)
+    if missed.size <= MAX_POLISH_SHARE * dist.shape[1]:
+        model.polish_nodes = missed
     model.record.update(mirror_fold=fold is not None, fit_max_error_m=float(dist.max()),
                         fit_mean_error_m=float(dist.mean()), polish_above_m=POLISH_ABOVE_M,
-                        polish_nodes=int(model.polish_nodes.size))
+                        polish_nodes=int(model.polish_nodes.size), missed_nodes=int(missed.size))
     return model
 
 
