@@ -1,6 +1,6 @@
 """The baked skin's mirror fold: the skin at a pose with the jaw shifted left is the mirror
 image of the one shifted right, so a bake fits the half of the pose box with tx >= 0 and
-mirrors the other half (skin.baked: MirrorFold, mirror_partner, face_mirror, fit_baked).
+mirrors the other half (skin.mirror: MirrorFold, mirror_partner, face_mirror; skin.baked.fit_baked).
 
 Checked here: the physics the fold rests on (Newton's rest states at mirrored poses are
 mirror images, on the procedural head exactly and on the MakeHuman head within its lip
@@ -20,7 +20,8 @@ from animajaw.kinematics.envelope import PHYSIOLOGICAL
 from animajaw.kinematics.pose import JawPose
 from animajaw.skin.bake_io import load_bake, save_bake
 from animajaw.skin.bake_samples import SampleSolver, envelope_for_mode, envelope_poses
-from animajaw.skin.baked import face_mirror, fit_baked, fold_for, mirror_partner
+from animajaw.skin.baked import fit_baked
+from animajaw.skin.mirror import face_mirror, fold_for, mirror_partner
 from animajaw.skin.face import Face
 from animajaw.skin.model import SkinModel
 

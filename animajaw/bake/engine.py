@@ -13,7 +13,7 @@
    Dask runs the walks in order and moves the states between workers; the face is scattered
    to the workers once. Each result is written to the store as it arrives (progress bar);
 4. the fit (``skin.baked.fit_baked``) of every converged sample, folded by the face's mirror
-   symmetry where it has one (``skin.baked.face_mirror``), written to ``out`` with its record; the store is removed unless ``keep_samples``.
+   symmetry where it has one (``skin.mirror.face_mirror``), written to ``out`` with its record; the store is removed unless ``keep_samples``.
 
 The tasks are pure, so a bake gives the same samples, hence the same model, on any number
 of workers. A failed task fails its walk's descendants too; the bake then stops with an
@@ -37,7 +37,8 @@ from animajaw.skin.bake_io import save_bake
 from animajaw.skin.bake_samples import (SAMPLE_TOL_N, WALK_TOL_N, SolvedSample, WalkSteps,
                                         envelope_for_mode, envelope_record, plan_samples)
 from animajaw.skin.bake_record import provenance
-from animajaw.skin.baked import BakedSkin, face_mirror, fit_baked
+from animajaw.skin.baked import BakedSkin, fit_baked
+from animajaw.skin.mirror import face_mirror
 from animajaw.skin.model import SkinModel
 from animajaw.skin.modes import SkinMode
 

@@ -6,7 +6,7 @@ the patches, ``mean`` (3n,) and ``basis`` (the patches' components, flattened) f
 ``centre`` and ``half`` (6,) and ``exponents`` (T, 6) of the pose features, ``coef`` (T, K),
 ``rest_skin_m`` (n, 3), ``triangles`` (F, 3), ``sample_poses`` (N, 6): the poses the model was
 fitted to, and for a model folded by the face's mirror symmetry ``mirror_partner`` (n,) and
-``mirror_offset_m`` (n, 3) (see ``baked.BakedSkin`` and ``baked.MirrorFold``; files without
+``mirror_offset_m`` (n, 3) (see ``baked.BakedSkin`` and ``mirror.MirrorFold``; files without
 them are unfolded models), and ``polish_nodes`` (k,) where the fit is polished.
 Files are written whole to a temporary name and renamed (``outputs.atomic_output``): a crash
 leaves the old file or none.
@@ -23,7 +23,8 @@ import numpy as np
 from animajaw.errors import DataFileError
 from animajaw.outputs import atomic_output
 from animajaw.skin.bake_record import check_provenance
-from animajaw.skin.baked import BakedSkin, MirrorFold, PoseFeatures
+from animajaw.skin.baked import BakedSkin, PoseFeatures
+from animajaw.skin.mirror import MirrorFold
 
 FORMAT = 1
 ARRAYS = ("order", "node_start", "mode_start", "mean", "basis", "centre", "half", "exponents",

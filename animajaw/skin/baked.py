@@ -20,7 +20,7 @@ of the rest positions, about ``NODES_PER_PATCH`` nodes each), and on each patch 
 
 Mirror fold: on a face that is its own mirror image across the midsagittal plane (x = 0),
 with an envelope whose lateral bounds are symmetric, the rest state at a pose with the jaw
-shifted left is the mirror image of the one shifted right by as much (``MirrorFold``). The fit
+shifted left is the mirror image of the one shifted right by as much (``mirror.MirrorFold``). The fit
 then covers the half of the pose box with tx >= 0 only: every sample with tx < 0 is mirrored
 into it (so the half has all the samples), and a pose with tx < 0 is evaluated at its mirror
 and the result mirrored back. That is not only half the work: where the skin under the chin
@@ -52,11 +52,11 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from animajaw.kinematics.pose import JawPose
+from animajaw.skin.mirror import TX, MirrorFold, fold_for
 from animajaw.skin.bake_record import (PROVENANCE_KEYS, BakeMismatch, BakeMissing,  # noqa: F401
                                        check_provenance, expected_provenance)
 
@@ -66,14 +66,6 @@ MAX_DEGREE = 5
 SAMPLES_PER_TERM = 1.5
 NODES_PER_PATCH = 300
 MAX_PATCHES = 96
-#: How far from its mirror image a node or anchor may be for the face to count as symmetric
-#: (m): the MakeHuman head's lip midline has nodes 0.06 mm off x = 0, everything else is
-#: symmetric to 1e-10 m.
-MIRROR_TOL_M = 2.5e-4
-#: The same for a weight (jaw or throat share, dimensionless): a weight off by this moves a
-#: node by this fraction of its jaw's motion, 0.06 mm at the chin wide open (the MakeHuman
-#: head's jaw weights are symmetric to 3.5e-4).
-MIRROR_TOL_WEIGHT = 1e-3
 #: Nodes the fit misses a sample by more than this (m), with a ring round them, are polished:
 #: half the product's 0.3 mm target (held-out poses were missed by 0.9-1.3x the samples'
 #: largest miss in the bakes measured, so a fit within this needs no polish, and the polish
@@ -85,78 +77,6 @@ POLISH_ABOVE_M = 1.5e-4
 MAX_POLISH_SHARE = 0.02
 #: The polish's rest tolerance (N): the animation's (``SkinSimulator``'s default).
 POLISH_TOL_N = 1e-5
-#: ``JawPose.as_array`` index of the lateral shift tx, the one channel the mirror negates.
-TX = 1
-_FLIP_X = np.array([-1.0, 1.0, 1.0])
-
-
-@dataclass(frozen=True)
-class MirrorFold:
-    """The face's mirror symmetry across x = 0: ``partner`` (n,) the node each node's mirror
-    image lands on, ``offset_m`` (n, 3) float32 what the rest state's mirror image misses each
-    node by (its nodes off the plane: mirroring a state adds it back, so the rest state
-    mirrors onto itself exactly)."""
-
-    partner: np.ndarray
-    offset_m: np.ndarray
-
-    def mirrored(self, skin: np.ndarray) -> np.ndarray:
-        """The mirror image of skin positions (..., n, 3)."""
-        return (skin * _FLIP_X.astype(skin.dtype))[..., self.partner, :] + self.offset_m
-
-
-def mirror_partner(points_m, triangles, fields=(), tol: float = MIRROR_TOL_M,
-                   tol_weight: float = MIRROR_TOL_WEIGHT):
-    """(n,) each point's mirror partner across x = 0 when ``points_m`` (n, 3), the
-    ``triangles`` and every array of ``fields`` (per point: (n, 3) positions, mirrored in x,
-    within ``tol``; or (n,) values, within ``tol_weight``) are their own mirror images; None
-    otherwise."""
-    from scipy.spatial import cKDTree
-
-    pts = np.asarray(points_m, dtype=float)
-    dist, partner = cKDTree(pts).query(pts * _FLIP_X)
-    if dist.max() > tol or not np.array_equal(partner[partner], np.arange(len(pts))):
-        return None
-    tri = np.sort(np.asarray(triangles, dtype=np.int64), axis=1)
-    if tri.size:
-        seen = {tuple(t) for t in tri}
-        if not all(tuple(t) in seen for t in np.sort(partner[tri], axis=1)):
-            return None
-    for field in fields:
-        f = np.asarray(field, dtype=float)
-        image = f * _FLIP_X if f.ndim == 2 else f
-        if np.abs(image[partner] - f).max(initial=0.0) > (tol if f.ndim == 2 else tol_weight):
-            return None
-    return partner
-
-
-def face_mirror(face, envelope):
-    """The ``mirror_partner`` map of ``face`` (a ``Face``) when the face and everything the
-    skin's physics reads from it (inner layer, regions, rim, jaw and throat weights, the lip
-    pairs) are their own mirror images and ``envelope`` (a ``PoseEnvelope``) is symmetric in
-    the lateral shift; None otherwise."""
-    if not envelope.mirror_symmetric or abs(float(face.pivot_m[0])) > MIRROR_TOL_M:
-        return None
-    partner = mirror_partner(face.points_m, face.triangles,
-                             (face.anchors_m, face.jaw_weight, face.throat_skin_weight,
-                              face.throat_anchor_weight, face.labels, face.rim))
-    if partner is None:
-        return None
-    pairs = np.asarray(face.lip_pairs, dtype=np.int64).reshape(-1, 2)
-    if {tuple(q) for q in partner[pairs]} != {tuple(q) for q in pairs}:
-        return None
-    return partner
-
-
-def fold_for(partner, rest_skin_m) -> MirrorFold | None:
-    """The ``MirrorFold`` of a partner map (None: no fold) about the rest state."""
-    if partner is None:
-        return None
-    partner = np.asarray(partner, dtype=np.int64)
-    rest = np.asarray(rest_skin_m, dtype=float)
-    return MirrorFold(partner, (rest - (rest * _FLIP_X)[partner]).astype(np.float32))
-
-
 class PoseFeatures:
     """phi(pose): products of Chebyshev polynomials T_e(z) of the six pose channels scaled to
     z in [-1, 1] by ``centre`` and ``half`` (6,), one term per exponent row (T, 6)."""
