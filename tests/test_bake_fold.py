@@ -170,3 +170,23 @@ def test_the_fold_survives_the_bake_file(tmp_path):
         assert np.array_equal(again.skin(pose), model.skin(pose))
         mirrored = JawPose.from_array(_mirror_pose(p))
         assert np.allclose(again.skin(mirrored), model.fold.mirrored(model.skin(pose)), atol=1e-7)
+
+
+def test_a_bake_file_whose_fold_does_not_fit_is_refused_in_one_line(tmp_path):
+    from animajaw.errors import DataFileError
+
+    pts, tri = _toy()
+    env = envelope_for_mode(PHYSIOLOGICAL, "open")
+    train = np.vstack([np.zeros((1, 6)), envelope_poses(env, 60, seed=1)])
+    skins = _jumping_skins(pts, train)
+    model = fit_baked({"mode": "open"}, train, skins, skins[0], tri,
+                      mirror=mirror_partner(pts, tri))
+    path = save_bake(tmp_path / "fold.npz", model, train)
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files}
+    arrays["mirror_partner"] = arrays["mirror_partner"][:-1]  # one node short
+    np.savez(path, **arrays)
+    with pytest.raises(DataFileError) as err:
+        load_bake(path)
+    line = str(err.value)
+    assert "\n" not in line and str(path) in line and "mirror fold" in line, line

@@ -93,8 +93,8 @@ def test_the_polish_brings_its_nodes_nearer_newton_and_leaves_the_rest(solved):
     env = envelope_for_mode(PHYSIOLOGICAL, model.mode)
     plan = plan_samples(env, 20, seed=2)
     states = solve_plan(SampleSolver(model), plan)
-    skins = np.stack([model.compose(model.kinematic_positions(JawPose.from_array(p)), s.x_free)[: model.n_skin]
-                      for p, s in zip(plan.poses, states)])
+    skins = np.stack([model.compose(model.kinematic_positions(JawPose.from_array(p)),
+                                    s.x_free)[: model.n_skin] for p, s in zip(plan.poses, states)])
     baked = fit_baked({}, plan.poses, skins, skins[0], model.face.triangles, max_degree=1)
     # so coarse a fit misses too much of the skin for a polish: it gets none, and says so
     assert baked.polish_nodes.size == 0 and baked.record["missed_nodes"] > 0.02 * model.n_skin

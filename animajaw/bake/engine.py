@@ -13,7 +13,8 @@
    Dask runs the walks in order and moves the states between workers; the face is scattered
    to the workers once. Each result is written to the store as it arrives (progress bar);
 4. the fit (``skin.baked.fit_baked``) of every converged sample, folded by the face's mirror
-   symmetry where it has one (``skin.mirror.face_mirror``), written to ``out`` with its record; the store is removed unless ``keep_samples``.
+   symmetry where it has one (``skin.mirror.face_mirror``), written to ``out`` with its
+   record; the store is removed unless ``keep_samples``.
 
 The tasks are pure, so a bake gives the same samples, hence the same model, on any number
 of workers. A failed task fails its walk's descendants too; the bake then stops with an

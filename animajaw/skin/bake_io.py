@@ -84,5 +84,10 @@ def load_bake(path, expect: dict | None = None) -> BakedSkin:
     except (OSError, ValueError, KeyError, zipfile.BadZipFile) as exc:
         raise DataFileError(path, "arrays", type(exc).__name__, f"the arrays {ARRAYS}: {exc}")
     features = PoseFeatures(a["centre"], a["half"], a["exponents"])
-    return BakedSkin(record, a["order"], a["node_start"], a["mode_start"], a["mean"], a["basis"],
-                     features, a["coef"], a["rest_skin_m"], a["triangles"], fold, polish)
+    try:
+        return BakedSkin(record, a["order"], a["node_start"], a["mode_start"], a["mean"],
+                         a["basis"], features, a["coef"], a["rest_skin_m"], a["triangles"], fold,
+                         polish)
+    except ValueError as exc:  # arrays that do not fit together
+        raise DataFileError(path, "arrays", str(exc), "arrays that fit together, as animajaw "
+                            "bake writes them")

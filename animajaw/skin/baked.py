@@ -150,6 +150,12 @@ class BakedSkin:
         self._coef32 = self.coef.astype(np.float32)
         self.rest_skin_m = np.asarray(rest_skin_m, dtype=float)
         self.triangles = np.asarray(triangles, dtype=np.int64)
+        n = self.order.size
+        if fold is not None and (fold.partner.shape != (n,) or fold.offset_m.shape != (n, 3)):
+            raise ValueError(f"BakedSkin: a mirror fold of {fold.partner.size} nodes for {n}")
+        if self.polish_nodes.size and not (0 <= self.polish_nodes.min()
+                                           and self.polish_nodes.max() < n):
+            raise ValueError(f"BakedSkin: polish nodes outside its {n} nodes")
         self._inverse = np.argsort(self.order)
         # node i of a mirrored frame is the image of node partner[i]: one gather does both
         self._mirror_inverse = None if fold is None else self._inverse[fold.partner]

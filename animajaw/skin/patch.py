@@ -69,9 +69,9 @@ class SkinPatch:
             lap_w = bending.lap[self.points][:, self.points]
             e = np.asarray(face.edges)
             both = (local[e[:, 0]] >= 0) & (local[e[:, 1]] >= 0)
-            self.system.set_bending(Bending(
-                lap_w, bending.area[self.points], face.points_m[self.points] - face.anchors_m[self.points],
-                face.anchors_m[self.points], local[e[both]], bending.modulus))
+            pts, anchors = face.points_m[self.points], face.anchors_m[self.points]
+            self.system.set_bending(Bending(lap_w, bending.area[self.points], pts - anchors,
+                                            anchors, local[e[both]], bending.modulus))
         self.newton = NewtonSolver(self, tol_n=tol_n, preconditioner="cholesky")
         self.last = None  # the SolveInfo of the last ``rest``
 
