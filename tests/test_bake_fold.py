@@ -154,14 +154,20 @@ def test_a_folded_fit_follows_a_state_that_jumps_at_tx_0_and_an_unfolded_one_can
     assert worst(plain) > 5e-4, worst(plain)
 
 
-def test_the_fold_survives_the_bake_file(tmp_path):
+def _folded_toy_bake(path, samples):
+    """(a folded fit of the toy skin to ``samples`` poses, the file it is saved to)."""
     pts, tri = _toy()
     env = envelope_for_mode(PHYSIOLOGICAL, "open")
-    train = np.vstack([np.zeros((1, 6)), envelope_poses(env, 200, seed=1)])
+    train = np.vstack([np.zeros((1, 6)), envelope_poses(env, samples, seed=1)])
     skins = _jumping_skins(pts, train)
     model = fit_baked({"mode": "open"}, train, skins, skins[0], tri,
                       mirror=mirror_partner(pts, tri))
-    path = save_bake(tmp_path / "fold.npz", model, train)
+    return model, save_bake(path, model, train)
+
+
+def test_the_fold_survives_the_bake_file(tmp_path):
+    env = envelope_for_mode(PHYSIOLOGICAL, "open")
+    model, path = _folded_toy_bake(tmp_path / "fold.npz", 200)
     again = load_bake(path)
     assert again.fold is not None
     assert np.array_equal(again.fold.partner, model.fold.partner)
@@ -175,13 +181,7 @@ def test_the_fold_survives_the_bake_file(tmp_path):
 def test_a_bake_file_whose_fold_does_not_fit_is_refused_in_one_line(tmp_path):
     from animajaw.errors import DataFileError
 
-    pts, tri = _toy()
-    env = envelope_for_mode(PHYSIOLOGICAL, "open")
-    train = np.vstack([np.zeros((1, 6)), envelope_poses(env, 60, seed=1)])
-    skins = _jumping_skins(pts, train)
-    model = fit_baked({"mode": "open"}, train, skins, skins[0], tri,
-                      mirror=mirror_partner(pts, tri))
-    path = save_bake(tmp_path / "fold.npz", model, train)
+    _, path = _folded_toy_bake(tmp_path / "fold.npz", 60)
     with np.load(path) as data:
         arrays = {k: data[k] for k in data.files}
     arrays["mirror_partner"] = arrays["mirror_partner"][:-1]  # one node short
