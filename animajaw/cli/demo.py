@@ -117,8 +117,11 @@ def _skin(bake):
         return FaceModels(DEMO_NODES), "newton"
     models, solver = demo_models()
     if solver != "baked":
+        from animajaw.bake.cache import BAKED_NODES
+
         print(f"demo: no bakes of the default face: the skin at {models.face.n_nodes} nodes "
-              "(animajaw demo --bake makes them, once, for the 20,000-node face)", file=sys.stderr)
+              "(animajaw demo --bake makes them, once, for the default face's level nearest "
+              f"{BAKED_NODES:,} nodes)", file=sys.stderr)
     return models, solver
 
 
