@@ -250,12 +250,12 @@ class BakedSkin:
 def polish_nodes(node_error_m: np.ndarray, triangles, above_m: float = POLISH_ABOVE_M):
     """The nodes whose fit error (n,) is above ``above_m``, with the ring of their neighbours
     over the ``triangles``' edges."""
+    from animajaw.skin.regions import edges_of
+
     hit = np.asarray(node_error_m) > above_m
     if not hit.any():
         return np.zeros(0, dtype=np.int64)
-    tri = np.asarray(triangles, dtype=np.int64)
-    a = np.concatenate([tri[:, 0], tri[:, 1], tri[:, 2]])
-    b = np.concatenate([tri[:, 1], tri[:, 2], tri[:, 0]])
+    a, b = edges_of(triangles).T
     grown = hit.copy()
     grown[a[hit[b]]] = True
     grown[b[hit[a]]] = True
