@@ -114,6 +114,14 @@ def demo_pictures(telemetry_path, out_dir, *, source: str = "readback", nodes: i
         from tqdm import tqdm
 
         steps = tqdm(steps, desc="demo movie", unit="frame")
+
+    def as_gif(exc):
+        """The MP4 could not be written: start over as a GIF."""
+        log.warning("MP4 writing failed (%s); writing a GIF instead", exc)
+        writer.discard()
+        renderer.close()
+        return _gif_fallback(frames, opt, out_dir, wanted, models)
+
     try:
         for i in steps:
             image = renderer.image(i)
@@ -121,22 +129,16 @@ def demo_pictures(telemetry_path, out_dir, *, source: str = "readback", nodes: i
                 captured[i] = _sheet_image(renderer, i, wanted[i])
             try:
                 writer.append(image)
-            except Exception as exc:  # ffmpeg died mid-way: start over as a GIF
+            except Exception as exc:  # ffmpeg died mid-way
                 if writer.kind != "movie":
                     raise
-                log.warning("MP4 writing failed (%s); writing a GIF instead", exc)
-                writer.discard()
-                renderer.close()
-                return _gif_fallback(frames, opt, out_dir, wanted, models)
+                return as_gif(exc)
         try:
             writer.close()
         except EncodeError as exc:  # ffmpeg failed at one of the last frames (encoded behind)
             if writer.kind != "movie":
                 raise
-            log.warning("MP4 writing failed (%s); writing a GIF instead", exc)
-            writer.discard()
-            renderer.close()
-            return _gif_fallback(frames, opt, out_dir, wanted, models)
+            return as_gif(exc)
     except BaseException:
         writer.discard()
         raise
