@@ -13,10 +13,12 @@ from pathlib import Path
 
 from animajaw.checks import FPS, IMAGE_PX, MAX_DURATION_S, SKIN_NODES, Range
 from animajaw.cli.args import integer, limits, number, plain, size
+from animajaw.render.parallel import MAX_WORKERS, default_workers
 
 #: --start/--end: trajectory seconds (a run's blend-in has negative times).
 TIME_S = Range(-MAX_DURATION_S, MAX_DURATION_S, "s")
 ERROR_MM = Range(0.0, 1000.0, "mm", lo_open=True)
+RENDER_WORKERS = Range(1, 64, integer=True)
 #: Bytes per pixel a render holds: the multisampled colour and depth buffers (8 samples of 4 + 4
 #: bytes), the image read back and the movie writer's copy.
 BYTES_PER_PIXEL = 8 * 8 + 3 * 4
@@ -63,6 +65,9 @@ def register(sub) -> None:
                    "(read off the face's bakes: --bake or the cache's)")
     p.add_argument("--bake", action="append", default=[], type=Path, metavar="FILE",
                    help="a bake file (animajaw bake) for --solver baked; once per skin mode")
+    p.add_argument("--workers", type=integer(RENDER_WORKERS), default=None,
+                   help="processes drawing the frames with --solver baked, whose frames are "
+                   f"independent (default: one per CPU, at most {MAX_WORKERS}; {limits(RENDER_WORKERS)})")
     p.set_defaults(func=run)
 
 
@@ -96,17 +101,30 @@ def baked_models(nodes: int | None, mode: str, files):
 
 
 def run(args) -> int:
-    from animajaw.errors import DataFileError, OptionError
     from animajaw.outputs import check_output
-    from animajaw.render.output import RenderOptions, output_kind, png_name, render_track, stages_line
-    from animajaw.render.skinstream import DEFAULT_NODES
-    from animajaw.render.tracks import check_poses, load_track
+    from animajaw.render.output import output_kind, png_name
 
     kind = output_kind(args.out)
     if kind == "pattern":
         check_output(png_name(args.out, 0).parent, folder=True, inputs=[args.file])
     else:
         check_output(args.out, inputs=[args.file])
+    workers = default_workers() if args.workers is None else args.workers
+    if args.solver == "baked" and kind == "movie" and workers > 1:
+        # started now, so that the render processes' start-up overlaps this one's
+        from animajaw.render.parallel import RenderPool
+
+        with RenderPool(workers) as pool:
+            return _run(args, kind, pool)
+    return _run(args, kind, None)
+
+
+def _run(args, kind: str, pool) -> int:
+    from animajaw.errors import DataFileError, OptionError
+    from animajaw.render.output import RenderOptions, render_track, stages_line
+    from animajaw.render.skinstream import DEFAULT_NODES
+    from animajaw.render.tracks import check_poses, load_track
+
     track = load_track(args.file)
     source = args.source or ("readback" if track.has_readback else "commanded")
     if source in ("readback", "both") and not track.has_readback:
@@ -126,12 +144,13 @@ def run(args) -> int:
     opt = RenderOptions(source=source, camera=args.camera, size_px=size, fps=args.fps,
                         nodes=nodes, start_s=args.start, end_s=args.end, mode=args.mode,
                         skin_opacity=0.4 if args.xray else 1.0, error_mm_max=args.error_mm,
-                        overlay=not args.no_overlay, solver=args.solver, anti_aliasing=args.aa)
-    result = render_track(track, args.out, opt, progress=True, models=models)
+                        overlay=not args.no_overlay, solver=args.solver, anti_aliasing=args.aa,
+                        workers=args.workers)
+    result = render_track(track, args.out, opt, progress=True, models=models, pool=pool)
     where = result.files[0] if len(result.files) == 1 else f"{len(result.files)} PNG files from {result.files[0]}"
     made = ", ".join(f"{k} {v}" for k, v in sorted(result.extra.get("solvers", {}).items()))
     print(f"{where}: {result.frames} frames at {opt.fps:g} fps, {source}, "
-          f"{opt.size_px[0]}x{opt.size_px[1]}, AA {opt.anti_aliasing}, {result.wall_s:.1f} s; skin by "
-          f"{made or opt.solver}")
+          f"{opt.size_px[0]}x{opt.size_px[1]}, AA {opt.anti_aliasing}, {result.wall_s:.1f} s "
+          f"({result.extra.get('processes', 1)} drawing); skin by {made or opt.solver}")
     print(f"  {stages_line(result)}")
     return 0

@@ -43,6 +43,9 @@ def add_arguments(parser) -> None:
                         help="time the movie path: the default scene to an MP4 at 30 fps with the "
                         "baked skin (the bakes that animajaw bake puts in the cache, one for each size "
                         "and skin mode), per anti-aliasing mode, with each stage's ms a frame")
+    parser.add_argument("--workers", type=number_list(Range(1, 64, integer=True), most=4), default=None,
+                        help="--movie: processes drawing the movie, comma separated, each timed "
+                        "in turn with the ratio to the first (default 1 and one per CPU)")
 
 
 def _poses(n: int):
@@ -130,6 +133,9 @@ def _movies(args, say, sizes, modes) -> int:
     from animajaw.render.skinstream import FaceModels, find_bakes
     from animajaw.render.tracks import track_from_trajectory
 
+    from animajaw.render.parallel import default_workers
+
+    workers = args.workers or sorted({1, default_workers()})
     track = track_from_trajectory(load_motion("scene", [], None))
     seconds = float(track.t_s[-1] - track.t_s[0])
     for n in sizes:
@@ -140,11 +146,16 @@ def _movies(args, say, sizes, modes) -> int:
                 f"cache (animajaw bake --nodes {n} --mode {missing[0]} --cache): skipped")
             continue
         for aa in modes:
-            opt = RenderOptions(source="commanded", size_px=tuple(args.size), fps=30.0,
-                                nodes=models.face.n_nodes, solver="baked", anti_aliasing=aa)
-            with tempfile.TemporaryDirectory(prefix="animajaw-bench-") as tmp:
-                result = render_track(track, Path(tmp) / "scene.mp4", opt, models=models)
-            say(f"  {models.face.n_nodes:6d} skin nodes, AA {aa:5s}: the {seconds:.1f} s scene's "
-                f"{result.frames} frames in {result.wall_s:.1f} s ({seconds / result.wall_s:.2f}x real "
-                f"time); {stages_line(result)}")
+            first = None
+            for w in workers:
+                opt = RenderOptions(source="commanded", size_px=tuple(args.size), fps=30.0,
+                                    nodes=models.face.n_nodes, solver="baked", anti_aliasing=aa,
+                                    workers=w)
+                with tempfile.TemporaryDirectory(prefix="animajaw-bench-") as tmp:
+                    result = render_track(track, Path(tmp) / "scene.mp4", opt, models=models)
+                first = first or result.wall_s
+                say(f"  {models.face.n_nodes:6d} skin nodes, AA {aa:5s}, {result.extra['processes']} "
+                    f"drawing: the {seconds:.1f} s scene's {result.frames} frames in "
+                    f"{result.wall_s:.1f} s ({seconds / result.wall_s:.2f}x real time, "
+                    f"{result.wall_s / first:.2f} of the first's); {stages_line(result)}")
     return 0

@@ -21,6 +21,7 @@ import numpy as np
 
 from animajaw.errors import AnimajawError, DataFileError
 from animajaw.kinematics.pose import JawPose
+from animajaw.render.parallel import RenderPool, render_split, split_workers
 from animajaw.render.scene import CAMERAS, FaceScene, FrameInfo
 from animajaw.render.skinstream import DEFAULT_NODES, FaceModels, SkinStream
 from animajaw.render.tracks import SOURCES, PoseTrack
@@ -32,6 +33,9 @@ LABELS = {"commanded": "commanded", "readback": "read-back"}
 #: (solver or bake), writing it into the scene, drawing, reading the image back, and waiting for
 #: the encoder's queue; "encoding" is the encoder thread's own time, overlapping the others
 #: (for a movie: handing frames to ffmpeg, which encodes them in a process of its own)
+#: x264's speed/size trade-off for movies (measured on the default scene's frames: 4.9 ms of
+#: encoder CPU a frame and 164 kB against medium's 9.2 ms and 185 kB)
+X264_PRESET = "veryfast"
 STAGES = ("skin", "scene", "draw", "read-back", "encoder wait", "encoding")
 
 
@@ -42,7 +46,9 @@ class RenderOptions:
     mode: skin mode auto/open/chewing; solver: newton (to rest), live (fixed budget) or baked
     (read off the bakes of the ``FaceModels``; fallback: the solver of the modes without one
     and of poses outside a bake's envelope, None to require a bake);
-    anti_aliasing: msaa/fxaa/ssaa/none; error_mm_max: top of the distance colour scale."""
+    anti_aliasing: msaa/fxaa/ssaa/none; workers: processes drawing the frames when they are
+    independent (the baked skin's; ``render.parallel``; None: one per CPU, 1: this one only);
+    error_mm_max: top of the distance colour scale."""
 
     source: str = "readback"
     camera: str = "three-quarter"
@@ -55,6 +61,7 @@ class RenderOptions:
     solver: str = "newton"
     fallback: str | None = None
     anti_aliasing: str = "msaa"
+    workers: int | None = None
     skin_opacity: float = 1.0
     error_mm_max: float = 2.0
     show_bones: bool = True
@@ -284,9 +291,12 @@ class FrameWriter:
             self._temp = TempOutput(self.out)
             try:
                 if self.kind == "movie":
-                    # H.264 in yuv420p needs even sizes: frames are padded by a pixel when odd
+                    # H.264 in yuv420p needs even sizes: frames are padded by a pixel when odd.
+                    # x264's veryfast preset: half the encoder's CPU of its default (medium) and
+                    # a smaller file on these frames (smooth shading, a still background)
                     self._writer = iio.get_writer(self._temp.tmp, format="FFMPEG", fps=fps, codec="libx264",
-                                                  quality=7, pixelformat="yuv420p", macro_block_size=1)
+                                                  quality=7, pixelformat="yuv420p", macro_block_size=1,
+                                                  ffmpeg_params=["-preset", X264_PRESET])
                 else:
                     self._writer = iio.get_writer(self._temp.tmp, format="GIF", mode="I",
                                                   duration=1000.0 / fps, loop=0)
@@ -363,9 +373,12 @@ class FrameWriter:
 
 
 def render_track(track: PoseTrack, out, opt: RenderOptions, progress: bool = False,
-                 models: FaceModels | None = None, clock=time.perf_counter) -> RenderResult:
+                 models: FaceModels | None = None, clock=time.perf_counter,
+                 pool: RenderPool | None = None) -> RenderResult:
     """Render ``track`` (resampled to ``opt.fps`` between ``opt.start_s`` and ``opt.end_s``)
-    to ``out``. Raises DataFileError for an empty selection or a bad ``--out``."""
+    to ``out``. A movie of the baked skin is drawn by several processes (``render.parallel``:
+    ``pool``'s, started ahead by the caller, else started here; ``opt.workers``). Raises
+    DataFileError for an empty selection or a bad ``--out``."""
     frames = track.resample(opt.fps, opt.start_s, opt.end_s)
     if len(frames) == 0:
         raise DataFileError(track.path, "--start/--end", f"{opt.start_s}..{opt.end_s}",
@@ -377,6 +390,34 @@ def render_track(track: PoseTrack, out, opt: RenderOptions, progress: bool = Fal
 
         sound = movie_sound(track, track.frame_start_s(opt.start_s), len(frames), opt.fps)
     t0 = clock()
+    processes = split_workers(opt, kind, len(frames), pool.processes if pool else opt.workers)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(frames), desc=f"render {opt.source}", unit="frame")
+    try:
+        if processes > 1:
+            own = pool is None
+            pool = RenderPool(processes) if own else pool
+            try:
+                files, solvers, stages = render_split(frames, out, opt, models or FaceModels(opt.nodes),
+                                                      pool, sound, bar)
+            finally:
+                if own:
+                    pool.close()
+        else:
+            files, solvers, stages = _render_here(frames, out, opt, models, kind, sound, bar)
+    finally:
+        if bar is not None:
+            bar.close()
+    return RenderResult(Path(out), tuple(files), len(frames), clock() - t0,
+                        {"solvers": dict(solvers), "processes": processes,
+                         "stages_s": {k: float(stages.get(k, 0.0)) for k in STAGES}})
+
+
+def _render_here(frames, out, opt, models, kind, sound, bar):
+    """``render_track`` in this process: (files, solvers, stages)."""
     renderer = TrackRenderer(frames, opt, models)
     try:
         writer = FrameWriter(out, opt.fps, kind, single=len(frames) == 1, sound=sound)
@@ -384,23 +425,17 @@ def render_track(track: PoseTrack, out, opt: RenderOptions, progress: bool = Fal
         renderer.close()
         raise
     try:
-        steps = range(len(frames))
-        if progress:
-            from tqdm import tqdm
-
-            steps = tqdm(steps, desc=f"render {opt.source}", unit="frame")
-        for i in steps:
+        for i in range(len(frames)):
             writer.append(renderer.image(i))
+            if bar is not None:
+                bar.update(1)
         files = writer.close()
     except BaseException:
         writer.discard()
         raise
     finally:
         renderer.close()
-    stages = {**renderer.stages_s, **writer.stages_s}
-    return RenderResult(Path(out), tuple(files), len(frames), clock() - t0,
-                        {"solvers": dict(renderer.solvers),
-                         "stages_s": {k: float(stages.get(k, 0.0)) for k in STAGES}})
+    return files, renderer.solvers, Counter({**renderer.stages_s, **writer.stages_s})
 
 
 def stages_line(result: RenderResult) -> str:

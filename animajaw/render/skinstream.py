@@ -52,6 +52,7 @@ class FaceModels:
         self.face = face if face is not None else Face.default(n_nodes)
         self._models: dict[str, SkinModel] = {}
         self._bakes = dict(bakes or {})
+        self._sources = dict(self._bakes)  # as given: a file, or a BakedSkin
 
     def model(self, mode: str) -> SkinModel:
         if mode not in self._models:
@@ -67,7 +68,16 @@ class FaceModels:
         return self._bakes[mode]
 
     def add_bake(self, mode: str, bake) -> None:
-        self._bakes[mode] = bake
+        self._bakes[mode] = self._sources[mode] = bake
+
+    def bake_modes(self) -> tuple:
+        """The skin modes that have a bake."""
+        return tuple(m for m, b in self._bakes.items() if b is not None)
+
+    def bake_source(self, mode: str):
+        """The bake of ``mode`` as it was given (its file, or a ``BakedSkin``): what another
+        process needs to build the same models (``render.parallel``)."""
+        return self._sources[mode]
 
     def has_bake(self, mode: str) -> bool:
         return self._bakes.get(mode) is not None
