@@ -104,6 +104,19 @@ def _client(scheduler: str | None, workers: int | None):
     return Client(cluster), cluster, count
 
 
+def _check_rest(model: SkinModel) -> None:
+    """BakeError for a face whose rest state the skin model does not hold: skin pushed through
+    its inner layer (``SkinModel.through_inner_layer``), which every sample would inherit."""
+    from animajaw.skin.simulator import SkinSimulator
+
+    through = SkinSimulator(model, "newton").rest_through
+    if through:
+        raise BakeError(f"{model.face.source}, {model.mode} mode: {through} of its {model.n_skin} "
+                        "skin nodes settle under their inner layer at rest (pushed through by the "
+                        "pre-tension), so a bake would fit a skin with no anatomical meaning: bake "
+                        "fewer --nodes")
+
+
 def run_bake(face, mode: str, out, samples: int | None = None, scheduler: str | None = None,
              workers: int | None = None, seed: int = 0, steps: WalkSteps = WalkSteps(),
              envelope: PoseEnvelope = PHYSIOLOGICAL, progress: bool = True,
@@ -114,6 +127,7 @@ def run_bake(face, mode: str, out, samples: int | None = None, scheduler: str | 
     (optional) is called with each newly solved sample after it is stored."""
     out = Path(out)
     model = SkinModel(face, mode, lower_lip=lower_lip)
+    _check_rest(model)
     samples = DEFAULT_SAMPLES[model.mode] if samples is None else samples
     env = envelope_for_mode(envelope, mode)
     prov = provenance(model, envelope_record(env))

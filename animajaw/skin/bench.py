@@ -113,7 +113,11 @@ def _bench_size(n_nodes, solvers, args, poses, say, bar):
     say(f"\n== {model.n_skin} skin nodes ({model.n_free} free), {len(model.network)} springs, "
           f"{len(poses)} chewing frames; setup {time.perf_counter() - t0:.2f} s")
     bar.set_description(f"{n_nodes} nodes: reference", refresh=True)
-    ref, _ = _run(SkinSimulator(model, "newton", tol_n=1e-9), poses)
+    reference = SkinSimulator(model, "newton", tol_n=1e-9)
+    if reference.rest_through:  # the figures below are of a skin with no anatomical meaning
+        say(f"  WARNING: at rest {reference.rest_through} skin nodes lie under their inner layer, "
+            "pushed through it by the pre-tension: the skin model does not hold this resolution")
+    ref, _ = _run(reference, poses)
     bar.update(1)
     ref_x = [f.positions_m for f in ref]
     rows = {}

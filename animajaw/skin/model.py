@@ -141,6 +141,20 @@ class SkinModel:
         rot[:, 1, 2], rot[:, 2, 1] = -s, s
         return rot
 
+    def through_inner_layer(self, skin_m: np.ndarray, pose: JawPose = JawPose()) -> np.ndarray:
+        """Indices of the skin nodes of ``skin_m`` (n, 3) at ``pose`` lying at or under their
+        own inner-layer anchor, along the anchor's outward offset turned with it. A spring to an
+        anchor has a second rest length past the anchor, so a load that pushes the skin through
+        its inner layer can leave it there: a state with no anatomical meaning (the default
+        head at 60,964 nodes settles with 527 nodes under the chin pushed through by the
+        pre-tension; docs/design-notes.md)."""
+        f = self.face
+        out = f.points_m - f.anchors_m
+        out = out / np.linalg.norm(out, axis=1, keepdims=True)
+        up = np.einsum("nij,nj->ni", self.anchor_rotations(pose), out)
+        depth = np.einsum("ij,ij->i", np.asarray(skin_m) - self.anchor_positions(pose), up)
+        return np.flatnonzero(depth <= 0.0)
+
     def kinematic_positions(self, pose: JawPose) -> np.ndarray:
         """(2n, 3): every kinematic point at ``pose``; free skin nodes hold their rest position
         moved like their own anchor (a good first guess for a solver)."""

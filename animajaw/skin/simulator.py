@@ -24,6 +24,7 @@ solved once at construction). Wall time needs a clock: pass ``clock`` (e.g.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -34,6 +35,8 @@ from animajaw.skin.face import triangle_normals
 from animajaw.skin.model import SkinModel
 from animajaw.skin.solver_newton import NewtonSolver
 from animajaw.skin.solvers_explicit import METHODS, ExplicitSolver
+
+log = logging.getLogger(__name__)
 
 SOLVERS = ("newton", "live") + tuple(METHODS) + tuple(f"{m}-paper" for m in METHODS) + ("baked",)
 #: Poses this far outside a bake's envelope (rad or m, per channel) go to the fallback solver.
@@ -132,6 +135,13 @@ class SkinSimulator:
             x_free, _ = self._settler.solve(kin, kin[model.free])
             self._settler.tol_n = tol_n
         self.rest_m = model.compose(kin, x_free)  # the settled rest state
+        #: skin nodes of the rest state pushed through their inner layer (``through_inner_layer``)
+        self.rest_through = int(model.through_inner_layer(self.rest_m[:model.n_skin]).size)
+        if self.rest_through:
+            log.warning("skin: %d of the %d nodes of %s (%s mode) settle under their inner layer at "
+                        "rest, pushed through it by the skin's pre-tension: the skin model does not "
+                        "hold this face at this resolution (try fewer nodes)", self.rest_through,
+                        model.n_skin, model.face.source, model.mode)
         self._rest_normals = triangle_normals(self.rest_m[:model.n_skin], model.face.triangles)
         self._x = x_free
         self._v = np.zeros_like(x_free)
