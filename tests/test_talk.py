@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import shutil
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -85,3 +86,29 @@ def test_demo_talk_runs_the_scene_and_its_movie_has_the_voice(tmp_path, monkeypa
     lags = np.arange(-len(decoded) + 1, len(decoded))
     near = np.abs(lags) < int(0.2 * rate)
     assert abs(lags[near][np.argmax(corr[near])]) / rate <= 0.002
+
+
+@pytest.mark.parametrize("suffix", [".json", ".csv"])
+def test_a_saved_speaking_trajectory_finds_its_voice_after_the_folder_moves(tmp_path, suffix):
+    """A WAV in the trajectory's folder is named relative to it, so the folder moves whole; a
+    WAV elsewhere keeps its absolute path."""
+    from animajaw.motions.io import load_trajectory, save_trajectory
+
+    show = tmp_path / "show"
+    show.mkdir()
+    shutil.copy(CLIP, show / "voice.wav")
+    traj = load_motion("talk")
+    traj.meta["audio"] = {**traj.meta["audio"], "file": str(show / "voice.wav")}
+    save_trajectory(traj, show / f"talk{suffix}")
+    text = (show / f"talk{suffix}").read_text()
+    assert '"file": "voice.wav"' in text and str(tmp_path) not in text
+    moved = tmp_path / "elsewhere" / "show"
+    moved.parent.mkdir()
+    shutil.move(show, moved)
+    again = audio_of(load_trajectory(moved / f"talk{suffix}").meta)
+    assert again.file == str(moved / "voice.wav") and again.start_s == traj.meta["audio"]["start_s"]
+    # the shipped clip is elsewhere: named by its absolute path, found from anywhere
+    save_trajectory(load_motion("talk"), moved / f"shipped{suffix}")
+    assert f'"file": "{CLIP.resolve()}"' in (moved / f"shipped{suffix}").read_text()
+    shipped = audio_of(load_trajectory(moved / f"shipped{suffix}").meta)
+    assert shipped.file == str(CLIP.resolve())

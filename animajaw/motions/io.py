@@ -64,16 +64,17 @@ def save_trajectory(traj: Trajectory, path, key: str = "--out") -> Path:
     suffix = path.suffix.lower()
     if suffix not in (".csv", ".json"):
         raise DataFileError(path, "extension", path.suffix, ".csv or .json")
+    meta = _audio_relative_to(path.parent, traj.meta)
     with atomic_output(path, key=key) as tmp:
         if suffix == ".csv":
             with open(tmp, "w", newline="") as fh:
-                fh.write("# meta: " + json.dumps(_jsonable(traj.meta)) + "\n")
+                fh.write("# meta: " + json.dumps(_jsonable(meta)) + "\n")
                 w = csv.writer(fh)
                 w.writerow(CSV_HEADER)
                 for row in traj.as_matrix():
                     w.writerow([repr(float(v)) for v in row])
         else:
-            doc = {"format": JSON_FORMAT, "version": 1, "meta": _jsonable(traj.meta),
+            doc = {"format": JSON_FORMAT, "version": 1, "meta": _jsonable(meta),
                    "t_s": traj.t_s.tolist(), "hinge_rad": traj.hinge_rad.tolist(),
                    "translation_m": traj.translation_m.tolist(), "throat_m": traj.throat_m.tolist()}
             tmp.write_text(json.dumps(doc))
@@ -128,13 +129,33 @@ def check_meta(path, meta) -> dict:
 
 # ---- reading --------------------------------------------------------------------------------
 def load_trajectory(path) -> Trajectory:
-    """Read a trajectory CSV or JSON (by extension). Raises DataFileError."""
+    """Read a trajectory CSV or JSON (by extension); a voice's WAV named relative to the file
+    is found beside it (``meta.audio.file`` becomes that path). Raises DataFileError."""
     path = check_input(path, "trajectory file")
     if path.suffix.lower() == ".csv":
-        return _load_csv(path)
-    if path.suffix.lower() == ".json":
-        return _load_json(path)
-    raise DataFileError(path, "extension", path.suffix, ".csv or .json")
+        traj = _load_csv(path)
+    elif path.suffix.lower() == ".json":
+        traj = _load_json(path)
+    else:
+        raise DataFileError(path, "extension", path.suffix, ".csv or .json")
+    audio = traj.meta.get("audio")
+    if audio is not None and not Path(audio["file"]).is_absolute():
+        traj.meta["audio"] = {**audio, "file": str(path.parent / audio["file"])}
+    return traj
+
+
+def _audio_relative_to(folder: Path, meta: dict) -> dict:
+    """``meta`` with its voice's WAV (``audio.file``) named relative to ``folder``, where the
+    trajectory is written, when the WAV is in it or below it: the show's folder can then be
+    moved or copied whole. A WAV elsewhere keeps its absolute path (the trajectory alone can
+    then be moved)."""
+    audio = (meta or {}).get("audio")
+    if audio is None:
+        return meta
+    wav, here = Path(audio["file"]).resolve(), folder.resolve()
+    if not wav.is_relative_to(here):
+        return {**meta, "audio": {**audio, "file": str(wav)}}
+    return {**meta, "audio": {**audio, "file": wav.relative_to(here).as_posix()}}
 
 
 def _load_csv(path: Path) -> Trajectory:
