@@ -11,7 +11,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from animajaw.kinematics.pose import JawPose, apply_transform, lower_jaw_transform
 
@@ -104,6 +103,8 @@ class JawGeometry:
         hi = math.radians(60.0)
         if gape(hi) < 0.0:
             raise ValueError(f"incisal opening {opening_m * 1e3:.1f} mm is beyond a 60 deg hinge")
+        from scipy.optimize import brentq  # here: the command line starts without scipy
+
         return float(brentq(gape, 0.0, hi, xtol=1e-12))
 
     def coupled_pose(self, hinge_rad: float, lateral_m: float = 0.0,

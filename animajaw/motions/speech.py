@@ -23,7 +23,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 from animajaw.checks import RATE_HZ, Range
 from animajaw.kinematics.geometry import JawGeometry
@@ -96,6 +95,8 @@ def speech_envelope(samples: np.ndarray, sample_rate_hz: float, rate_hz: float =
             f"speech: attack_s {attack_s!r}, release_s {release_s!r}: expected {AUDIO_PARAMS['attack_s'].expected()}")
     require(sample_rate_hz > 2.2 * band_hz[1],
             f"speech: sample rate {sample_rate_hz} Hz too low for a {band_hz[1]} Hz band edge")
+    from scipy import signal  # here, not at import: the command line starts without it
+
     sos = signal.butter(4, band_hz, btype="bandpass", fs=sample_rate_hz, output="sos")
     y = signal.sosfiltfilt(sos, x) if x.size > 60 else signal.sosfilt(sos, x)
     hop = sample_rate_hz / rate_hz

@@ -24,9 +24,17 @@ integrators), ``simulator``, ``factor`` (sparse Cholesky), ``mesh_io``, ``result
 ``bench``.
 """
 
-from animajaw.skin.face import Face
-from animajaw.skin.model import SkinModel
-from animajaw.skin.params import SkinParams
-from animajaw.skin.simulator import FrameDiagnostics, SkinFrame, SkinSimulator
+from importlib import import_module
 
-__all__ = ["Face", "SkinModel", "SkinParams", "SkinSimulator", "SkinFrame", "FrameDiagnostics"]
+#: the package's names and the modules they live in, imported on first use (``import
+#: animajaw.skin.modes`` then costs no scipy: the command line's start-up)
+_EXPORTS = {"Face": "face", "SkinModel": "model", "SkinParams": "params",
+            "SkinSimulator": "simulator", "SkinFrame": "simulator",
+            "FrameDiagnostics": "simulator"}
+__all__ = list(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        return getattr(import_module(f"animajaw.skin.{_EXPORTS[name]}"), name)
+    raise AttributeError(f"module 'animajaw.skin' has no attribute {name!r}")
