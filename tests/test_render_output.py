@@ -12,7 +12,8 @@ from animajaw.control.records import Header, ServoEntry, TickRecord
 from animajaw.control.telemetry import TelemetryWriter
 from animajaw.kinematics.pose import JawPose
 from animajaw.render.demo import contact_sheet, demo_pictures
-from animajaw.render.output import RenderOptions, output_kind, png_name, render_track
+from animajaw.render.output import RenderOptions, render_track
+from animajaw.render.writer import output_kind, png_name
 from animajaw.render.skinstream import FaceModels
 from animajaw.render.tracks import load_track
 
@@ -132,9 +133,9 @@ def test_demo_pictures_leave_a_movie_and_a_labelled_contact_sheet(tmp_path):
 def test_the_demo_falls_back_to_a_gif_when_ffmpeg_fails_at_the_last_frame(tmp_path, monkeypatch):
     """The movie's frames are encoded behind the drawing: a failure at the last one shows at
     close, and the demo still falls back to a GIF of every frame (as for one mid-way)."""
-    from animajaw.render import output
+    from animajaw.render import writer
 
-    real = output.FrameWriter._write
+    real = writer.FrameWriter._write
     written = {"movie": 0}
 
     def fails_last(self, item):
@@ -144,7 +145,7 @@ def test_the_demo_falls_back_to_a_gif_when_ffmpeg_fails_at_the_last_frame(tmp_pa
                 raise OSError("ffmpeg: broken pipe")
         real(self, item)
 
-    monkeypatch.setattr(output.FrameWriter, "_write", fails_last)
+    monkeypatch.setattr(writer.FrameWriter, "_write", fails_last)
     path = _telemetry(tmp_path / "telemetry.jsonl", seconds=0.9)
     files = demo_pictures(path, tmp_path, nodes=NODES, fps=10.0, size=(96, 80))
     assert written["movie"] == 9
@@ -167,7 +168,7 @@ def test_the_encoder_thread_writes_every_frame_in_order_and_reports_a_failure():
     import threading
     import time
 
-    from animajaw.render.output import EncodeError, _Encoder
+    from animajaw.render.writer import EncodeError, _Encoder
 
     written = []
 
@@ -210,7 +211,7 @@ def test_a_movie_whose_encoder_fails_fails_in_one_line_and_leaves_no_file(tmp_pa
     """The movie writer refuses a frame mid-movie (here: one of another size): the render
     raises EncodeError (one line, the file and the frame named), and neither the movie nor its
     temporary file is left behind."""
-    from animajaw.render.output import EncodeError, FrameWriter
+    from animajaw.render.writer import EncodeError, FrameWriter
 
     out = tmp_path / "bad.mp4"
     writer = FrameWriter(out, 10.0)

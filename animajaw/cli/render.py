@@ -102,7 +102,7 @@ def baked_models(nodes: int | None, mode: str, files):
 
 def run(args) -> int:
     from animajaw.outputs import check_output
-    from animajaw.render.output import output_kind, png_name
+    from animajaw.render.writer import output_kind, png_name
 
     kind = output_kind(args.out)
     if kind == "pattern":

@@ -17,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from animajaw.render.output import EncodeError, FrameWriter, RenderOptions, TrackRenderer
+from animajaw.render.output import RenderOptions, TrackRenderer
+from animajaw.render.writer import EncodeError, FrameWriter
 from animajaw.render.tracks import PoseTrack, key_frames, load_track
 
 log = logging.getLogger(__name__)

@@ -66,7 +66,7 @@ def split_workers(opt, kind: str, n_frames: int, workers: int | None) -> int:
 def _draw_segments(renderer, frames_n: int, fps: float, parts: Path, counter, report) -> Counter:
     """Take segments off ``counter`` and write each to ``parts``; ``report(solvers)`` after
     each frame. The stages' seconds of the writers."""
-    from animajaw.render.output import FrameWriter
+    from animajaw.render.writer import FrameWriter
 
     stages: Counter = Counter()
     while True:
