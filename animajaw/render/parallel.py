@@ -112,6 +112,11 @@ def _worker(counter, status, jobs, wid: int) -> None:
             status.put(("frame", wid, i, dict(solvers)))
 
         try:
+            with counter.get_lock():  # all taken already (a short render): no scene to build
+                left = counter.value * SEGMENT_FRAMES < len(track)
+            if not left:
+                status.put(("done", wid, {}))
+                continue
             renderer = TrackRenderer(track, opt, FaceModels(face=face, bakes=bakes))
             try:
                 stages = _draw_segments(renderer, len(track), opt.fps, Path(parts), counter, report)
