@@ -67,7 +67,7 @@ def register(sub) -> None:
                    help="a bake file (animajaw bake) for --solver baked; once per skin mode")
     p.add_argument("--workers", type=integer(RENDER_WORKERS), default=None,
                    help="processes drawing the frames with --solver baked, whose frames are "
-                   f"independent (default: one per CPU, at most {MAX_WORKERS}; {limits(RENDER_WORKERS)})")
+                   f"independent (default: one per CPU, up to {MAX_WORKERS}; {RENDER_WORKERS.expected()})")
     p.set_defaults(func=run)
 
 
