@@ -14,6 +14,7 @@ from pathlib import Path
 from animajaw.checks import FPS, IMAGE_PX, MAX_DURATION_S, SKIN_NODES, Range
 from animajaw.cli.args import integer, limits, number, plain, size
 from animajaw.render.parallel import MAX_WORKERS, default_workers
+from animajaw.render.writer import FILE_AA
 
 #: --start/--end: trajectory seconds (a run's blend-in has negative times).
 TIME_S = Range(-MAX_DURATION_S, MAX_DURATION_S, "s")
@@ -57,9 +58,9 @@ def register(sub) -> None:
     p.add_argument("--error-mm", type=number(ERROR_MM), default=2.0,
                    help="--source both: distance at the top of the colour scale (default 2 mm)")
     p.add_argument("--no-overlay", action="store_true", help="no text overlay")
-    p.add_argument("--aa", choices=("msaa", "fxaa", "none"), default="msaa",
-                   help="anti-aliasing: msaa (multisampling, default; most of a frame's time on a "
-                   "CPU renderer), fxaa (smoothed edges, a few ms a frame) or none")
+    p.add_argument("--aa", choices=("msaa", "fxaa", "none"), default=FILE_AA,
+                   help=f"anti-aliasing: fxaa (smoothed edges, a few ms a frame), msaa "
+                   f"(multisampling: most of a frame's time on a CPU renderer) or none (default {FILE_AA})")
     p.add_argument("--solver", choices=("newton", "live", "baked"), default="newton",
                    help="skin solver: newton (to rest, default), live (fixed budget) or baked "
                    "(read off the face's bakes: --bake or the cache's)")

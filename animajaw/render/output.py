@@ -19,7 +19,7 @@ from animajaw.render.parallel import RenderPool, render_split, split_workers
 from animajaw.render.scene import CAMERAS, FaceScene, FrameInfo
 from animajaw.render.skinstream import DEFAULT_NODES, FaceModels, SkinStream
 from animajaw.render.tracks import SOURCES, PoseTrack
-from animajaw.render.writer import FrameWriter, output_kind
+from animajaw.render.writer import FILE_AA, FrameWriter, output_kind
 
 log = logging.getLogger(__name__)
 LABELS = {"commanded": "commanded", "readback": "read-back"}
@@ -51,7 +51,7 @@ class RenderOptions:
     mode: str = "auto"
     solver: str = "newton"
     fallback: str | None = None
-    anti_aliasing: str = "msaa"
+    anti_aliasing: str = FILE_AA
     workers: int | None = None
     skin_opacity: float = 1.0
     error_mm_max: float = 2.0

@@ -19,6 +19,9 @@ import numpy as np
 from animajaw.errors import AnimajawError, DataFileError
 
 MOVIE_SUFFIXES = (".mp4", ".mkv", ".mov", ".avi")
+#: the smoothing of rendered files by default: FXAA looks all but the same as 4x multisampling
+#: on these frames at a fraction of its cost on a CPU renderer (docs/design-notes.md)
+FILE_AA = "fxaa"
 #: x264's speed/size trade-off for movies: veryfast takes about half the encoder's CPU of its
 #: default (medium), with files no larger on these frames (docs/design-notes.md)
 X264_PRESET = "veryfast"
