@@ -99,3 +99,26 @@ def test_only_independent_frames_of_a_long_enough_movie_are_split():
     assert split_workers(_opt(), "gif", n, 2) == 1
     assert split_workers(_opt(), "movie", 2 * SEGMENT_FRAMES - 1, 2) == 1
     assert split_workers(_opt(), "movie", n, 1) == 1
+
+
+def test_the_demo_draws_a_baked_movie_in_segments_and_the_same_contact_sheet(models, tmp_path,
+                                                                            monkeypatch):
+    import imageio.v2 as iio
+
+    from test_render_output import _telemetry  # a scene in miniature: open, chew, swallow
+
+    from animajaw.render import demo
+
+    path = _telemetry(tmp_path / "telemetry.jsonl", seconds=2.4, rate_hz=30.0)
+    split = demo.demo_pictures(path, tmp_path / "split", fps=FPS, size=(96, 80), models=models,
+                               solver="baked")
+    monkeypatch.setattr(demo, "split_workers", lambda *args: 1)
+    serial = demo.demo_pictures(path, tmp_path / "serial", fps=FPS, size=(96, 80), models=models,
+                                solver="baked")
+    assert (split["processes"], serial["processes"]) == (2, 1)
+    n = len(_frames(serial["movie"]))  # the movie's frames, the sheet's not counted
+    assert n >= 2 * SEGMENT_FRAMES and sum(serial["solvers"].values()) == n
+    assert split["solvers"] == serial["solvers"] and len(_frames(split["movie"])) == n
+    a = iio.imread(split["contact_sheet"]).astype(float)
+    b = iio.imread(serial["contact_sheet"]).astype(float)
+    assert a.shape == b.shape and np.abs(a - b).mean() < 0.5

@@ -100,7 +100,9 @@ def run(args) -> int:
                                  models=models, solver=solver)
         made += [pictures["movie"], pictures["contact_sheet"]]
         by = ", ".join(f"{k} {v}" for k, v in sorted(pictures["solvers"].items()))
-        print(f"demo: the movie's skin: {models.face.n_nodes} nodes, frames by {by}", file=sys.stderr)
+        drew = f", drawn by {pictures['processes']} processes" if pictures["processes"] > 1 else ""
+        print(f"demo: the movie's skin: {models.face.n_nodes} nodes, frames by {by}{drew}",
+              file=sys.stderr)
     print("demo files: " + ", ".join(str(p) for p in made))
     if kept:
         print(f"(the previous demo's files were kept with their time stamps: {len(kept)} files)")

@@ -13,11 +13,13 @@ when asked), and otherwise the face at ``DEMO_NODES`` brought to rest by Newton 
 from __future__ import annotations
 
 import logging
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
 
 from animajaw.render.output import RenderOptions, TrackRenderer
+from animajaw.render.parallel import RenderPool, render_split, split_workers
 from animajaw.render.writer import EncodeError, FrameWriter
 from animajaw.render.tracks import PoseTrack, key_frames, load_track
 
@@ -87,7 +89,8 @@ def demo_pictures(telemetry_path, out_dir, *, source: str = "readback", nodes: i
                   fps: float = DEMO_FPS, size=(640, 480), progress: bool = False,
                   models=None, solver: str = "newton") -> dict:
     """Write ``skin.mp4`` (or ``skin.gif``) and ``contact-sheet.png`` into ``out_dir``; returns
-    {"movie": Path, "contact_sheet": Path, "solvers": {solver: frames}}. ``models`` and
+    {"movie": Path, "contact_sheet": Path, "solvers": {solver: frames}, "processes": how many
+    drew the movie (several for a baked skin: ``render.parallel``)}. ``models`` and
     ``solver``: see ``demo_models`` (default: the face at ``nodes``, Newton). DataFileError
     for an unreadable telemetry file."""
     out_dir = Path(out_dir)
@@ -99,6 +102,9 @@ def demo_pictures(telemetry_path, out_dir, *, source: str = "readback", nodes: i
     wanted = _frame_labels(frames, source)
     opt = RenderOptions(source=source, size_px=tuple(size), fps=fps, nodes=nodes, solver=solver,
                         fallback="newton")
+    processes = split_workers(opt, "movie", len(frames), None)
+    if processes > 1:
+        return _split_pictures(track, frames, opt, out_dir, wanted, models, processes, progress)
     renderer = TrackRenderer(frames, opt, models)
     captured: dict[int, np.ndarray] = {}
     movie = out_dir / "skin.mp4"
@@ -147,17 +153,54 @@ def demo_pictures(telemetry_path, out_dir, *, source: str = "readback", nodes: i
         renderer.close()
     sheet = out_dir / "contact-sheet.png"
     _write_sheet(sheet, [captured[j] for j in sorted(wanted)], [wanted[j] for j in sorted(wanted)])
-    return {"movie": movie, "contact_sheet": sheet, "solvers": dict(renderer.solvers)}
+    return {"movie": movie, "contact_sheet": sheet, "solvers": dict(renderer.solvers), "processes": 1}
+
+
+def _split_pictures(track, frames, opt, out_dir: Path, wanted, models, processes: int,
+                    progress: bool) -> dict:
+    """``demo_pictures`` for a skin whose frames are independent (baked): the movie drawn by
+    ``processes`` (``render.parallel``), then the contact sheet's key frames drawn here."""
+    from animajaw.render.skinstream import FaceModels
+    from animajaw.render.sound import movie_sound
+
+    models = models or FaceModels(opt.nodes)
+    movie = out_dir / "skin.mp4"
+    sound = movie_sound(track, track.frame_start_s(), len(frames), opt.fps)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(frames), desc="demo movie", unit="frame")
+    try:
+        with RenderPool(processes) as pool:
+            _, solvers, _ = render_split(frames, movie, opt, models, pool, sound, bar)
+    except EncodeError as exc:  # no usable ffmpeg: a GIF, drawn here
+        log.warning("MP4 writing failed (%s); writing a GIF instead", exc)
+        return _gif_fallback(frames, opt, out_dir, wanted, models)
+    finally:
+        if bar is not None:
+            bar.close()
+    renderer = TrackRenderer(frames, opt, models)
+    try:
+        captured = {i: _sheet_image(renderer, i, label) for i, label in wanted.items()}
+    finally:
+        renderer.close()
+    sheet = out_dir / "contact-sheet.png"
+    _write_sheet(sheet, [captured[j] for j in sorted(wanted)], [wanted[j] for j in sorted(wanted)])
+    return {"movie": movie, "contact_sheet": sheet, "solvers": dict(solvers), "processes": processes}
 
 
 def _sheet_image(renderer: TrackRenderer, i: int, label: str) -> np.ndarray:
-    """Frame ``i`` for the contact sheet, seen from its key frame's camera (``SHEET_CAMERAS``)."""
+    """Frame ``i`` for the contact sheet, seen from its key frame's camera (``SHEET_CAMERAS``);
+    not counted among the movie's frames (``renderer.solvers``)."""
     camera = renderer.scene.camera
+    counted = Counter(renderer.solvers)
     renderer.scene.set_camera(SHEET_CAMERAS.get(label.split("   ")[0], camera))
     try:
         return renderer.image(i)
     finally:
         renderer.scene.set_camera(camera)
+        renderer.solvers = counted
 
 
 def _write_sheet(path: Path, images, labels) -> None:
@@ -188,4 +231,5 @@ def _gif_fallback(frames, opt, out_dir: Path, wanted, models=None) -> dict:
         renderer.close()
     sheet = out_dir / "contact-sheet.png"
     _write_sheet(sheet, [captured[j] for j in sorted(wanted)], [wanted[j] for j in sorted(wanted)])
-    return {"movie": out_dir / "skin.gif", "contact_sheet": sheet, "solvers": dict(renderer.solvers)}
+    return {"movie": out_dir / "skin.gif", "contact_sheet": sheet, "solvers": dict(renderer.solvers),
+            "processes": 1}

@@ -32,6 +32,7 @@ from collections import Counter
 from pathlib import Path
 
 from animajaw.errors import AnimajawError
+from animajaw.render.writer import EncodeError, FrameWriter
 
 SEGMENT_FRAMES = 30
 POLL_S = 1.0
@@ -66,8 +67,6 @@ def split_workers(opt, kind: str, n_frames: int, workers: int | None) -> int:
 def _draw_segments(renderer, frames_n: int, fps: float, parts: Path, counter, report) -> Counter:
     """Take segments off ``counter`` and write each to ``parts``; ``report(solvers)`` after
     each frame. The stages' seconds of the writers."""
-    from animajaw.render.writer import FrameWriter
-
     stages: Counter = Counter()
     while True:
         with counter.get_lock():
@@ -209,7 +208,7 @@ class RenderPool:
 
 def join_movies(parts: list[Path], video: Path) -> None:
     """Write the movies ``parts`` (the same size, codec and rate) one after the other into
-    ``video`` without re-encoding (ffmpeg's concat demuxer). AnimajawError (one line) if ffmpeg
+    ``video`` without re-encoding (ffmpeg's concat demuxer). EncodeError (one line) if ffmpeg
     fails."""
     import imageio_ffmpeg
 
@@ -221,7 +220,7 @@ def join_movies(parts: list[Path], video: Path) -> None:
         done = subprocess.run(cmd, capture_output=True, text=True)
         if done.returncode != 0:
             why = " ".join(done.stderr.split())[-200:] or f"exit status {done.returncode}"
-            raise AnimajawError(f"the movie's segments could not be joined by ffmpeg: {why}")
+            raise EncodeError(f"the movie's segments could not be joined by ffmpeg: {why}")
     finally:
         listing.unlink(missing_ok=True)
 
