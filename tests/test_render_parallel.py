@@ -122,3 +122,31 @@ def test_the_demo_draws_a_baked_movie_in_segments_and_the_same_contact_sheet(mod
     a = iio.imread(split["contact_sheet"]).astype(float)
     b = iio.imread(serial["contact_sheet"]).astype(float)
     assert a.shape == b.shape and np.abs(a - b).mean() < 0.5
+
+
+def test_a_worker_that_fails_names_itself_and_the_failure(models, tmp_path):
+    """A worker whose bake file went missing after this process read it cannot set up: it
+    says so on the status queue, and the pool turns that into one line naming the worker."""
+    import multiprocessing as mp
+    import shutil
+
+    from animajaw.render.parallel import _worker
+
+    bake = tmp_path / "bake.npz"
+    shutil.copy(models.bake_source(MODE), bake)
+    bake_gone = {MODE: bake}
+    bake.unlink()
+    ctx = mp.get_context("spawn")
+    counter, status, jobs = ctx.Value("i", 0), ctx.Queue(), ctx.Queue()
+    jobs.put((_track(), _opt(), models.face, bake_gone, str(tmp_path)))
+    jobs.put(None)
+    _worker(counter, status, jobs, 1)  # here, in this process: it returns after the None
+    kind, wid, at, text = status.get(timeout=5)
+    assert (kind, wid, at) == ("error", 1, -1) and "bake.npz" in text
+    with RenderPool(2) as pool:
+        pool.status.put((kind, wid, at, text))
+        with pytest.raises(RenderWorkerError, match=r"^render worker 1 failed setting up: \w+Error: .*bake\.npz"):
+            pool.drain(lambda made: None, block=True)
+        pool.status.put(("error", 1, 7, "ValueError: no"))
+        with pytest.raises(RenderWorkerError, match=r"^render worker 1 failed at frame 7: ValueError: no$"):
+            pool.drain(lambda made: None, block=True)

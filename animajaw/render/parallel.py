@@ -64,9 +64,10 @@ def split_workers(opt, kind: str, n_frames: int, workers: int | None) -> int:
     return max(1, min(w, -(-n_frames // SEGMENT_FRAMES)))
 
 
-def _draw_segments(renderer, frames_n: int, fps: float, parts: Path, counter, report) -> Counter:
-    """Take segments off ``counter`` and write each to ``parts``; ``report(solvers)`` after
-    each frame. The stages' seconds of the writers."""
+def _draw_segments(renderer, frames_n: int, fps: float, parts: Path, counter, report,
+                   at: list | None = None) -> Counter:
+    """Take segments off ``counter`` and write each to ``parts``; ``report(i, solvers)`` after
+    frame i, ``at[0]`` the frame being drawn. The stages' seconds of the writers."""
     stages: Counter = Counter()
     while True:
         with counter.get_lock():
@@ -78,6 +79,8 @@ def _draw_segments(renderer, frames_n: int, fps: float, parts: Path, counter, re
         writer = FrameWriter(part_path(parts, k), fps, "movie")
         try:
             for i in range(lo, min(frames_n, lo + SEGMENT_FRAMES)):
+                if at is not None:
+                    at[0] = i
                 before = Counter(renderer.solvers)
                 writer.append(renderer.image(i))
                 report(i, renderer.solvers - before)
@@ -104,10 +107,9 @@ def _worker(counter, status, jobs, wid: int) -> None:
         if job is None:
             return
         track, opt, face, bakes, parts = job
-        at = [-1]
+        at = [-1]  # the frame being drawn (-1: none yet, setting up)
 
         def report(i, solvers):
-            at[0] = i
             status.put(("frame", wid, i, dict(solvers)))
 
         try:
@@ -118,14 +120,14 @@ def _worker(counter, status, jobs, wid: int) -> None:
                 continue
             renderer = TrackRenderer(track, opt, FaceModels(face=face, bakes=bakes))
             try:
-                stages = _draw_segments(renderer, len(track), opt.fps, Path(parts), counter, report)
+                stages = _draw_segments(renderer, len(track), opt.fps, Path(parts), counter, report, at)
                 stages.update(renderer.stages_s)
             finally:
                 renderer.close()
             status.put(("done", wid, dict(stages)))
         except BaseException as exc:  # noqa: BLE001 - reported to the parent, which raises it
             text = " ".join(str(exc).split())[:300] or type(exc).__name__
-            status.put(("error", wid, at[0] + 1, f"{type(exc).__name__}: {text}"))
+            status.put(("error", wid, at[0], f"{type(exc).__name__}: {text}"))
 
 
 class RenderPool:
@@ -192,7 +194,8 @@ class RenderPool:
             elif kind == "done":
                 self.done[wid] = message[2]
             else:
-                raise RenderWorkerError(f"render worker {wid} failed at frame {message[2]}: {message[3]}")
+                where = f"at frame {message[2]}" if message[2] >= 0 else "setting up"
+                raise RenderWorkerError(f"render worker {wid} failed {where}: {message[3]}")
 
     def close(self) -> None:
         for p in self.procs:
