@@ -397,6 +397,21 @@ def test_channels_a_rig_cannot_move_are_counted_apart_from_envelope_clamps(tmp_p
     dropped = [i for i in recorded if i.split(" ")[0].endswith(":unrealised")]
     assert result.stats["unrealised"] == len(dropped) > len(tel.ticks) // 2
     assert result.stats["interventions"] == len(recorded) - len(dropped)
+    by_stage = {}
+    for i in recorded:
+        if i not in dropped:
+            by_stage[i.split(":")[0]] = by_stage.get(i.split(":")[0], 0) + 1
+    assert result.stats["interventions_by_stage"] == by_stage
+    from animajaw.cli.run import intervention_words
+
+    words = intervention_words(result.stats)
+    assert words.startswith(f"{result.stats['interventions']} envelope interventions")
+    if by_stage:  # each stage's count and what it did
+        assert all(f"{n} " in words for n in by_stage.values()), words
+    assert intervention_words({"interventions": 3}) == "3 envelope interventions"
+    assert intervention_words({"interventions": 5, "interventions_by_stage": {"rate": 4, "pose": 1}}) == (
+        "5 envelope interventions (4 held to the rig's speed and acceleration limits; "
+        "1 clamped into the envelope)")
     assert set(result.stats["unrealised_channels"]) == {i.split(":")[1] for i in dropped}
     assert {"tx", "path"} <= set(result.stats["unrealised_channels"])
 

@@ -223,6 +223,17 @@ def voice_of(args, trajectory, who: str, open_output=None):
     return voice
 
 
+def intervention_words(stats: dict) -> str:
+    """"N envelope interventions" and, when there are some, what each stage did (a run's
+    ``stats``; files written before the stages were counted give the total alone)."""
+    from animajaw.kinematics.envelope import STAGE_WORDS
+
+    total = stats.get("interventions", 0)
+    by = stats.get("interventions_by_stage") or {}
+    parts = [f"{n} {STAGE_WORDS.get(stage, stage)}" for stage, n in sorted(by.items(), key=lambda kv: -kv[1])]
+    return f"{total} envelope interventions" + (f" ({'; '.join(parts)})" if parts else "")
+
+
 def report(setup, result) -> int:
     """The run's summary: every count (overruns, skipped ticks, stale reads, retries, injected
     faults; :meth:`TickCounts.words`, the same numbers as the end record and the plot)."""
@@ -240,7 +251,7 @@ def report(setup, result) -> int:
     if stats.get("unrealised", 0):
         dropped = (f" ({stats['unrealised']} commands on channels the rig cannot move dropped: "
                    f"{', '.join(stats.get('unrealised_channels', []))})")
-    summary = f"{counts}, {stats.get('interventions', 0)} envelope interventions{dropped}"
+    summary = f"{counts}, {intervention_words(stats)}{dropped}"
     tracking = words([Tracking.from_json(t) for t in stats.get("tracking", ())])
     if result.exit_code == 0:
         print(f"{result.message}: {summary}; {where}")

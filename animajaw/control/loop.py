@@ -107,6 +107,7 @@ class LoopStats:
     counts: TickCounts = field(default_factory=TickCounts)
     fallback_reads: int = 0
     interventions: int = 0  # limits that changed a command (clamps, rate limits)
+    interventions_by_stage: dict = field(default_factory=dict)  # the same, by envelope stage
     unrealised: int = 0  # commanded motion on channels the rig cannot move, dropped
     unrealised_channels: list = field(default_factory=list)
     max_late_s: float = 0.0
@@ -259,6 +260,8 @@ class ControlLoop:
                     self.stats.unrealised_channels.append(i.channel)
             else:
                 self.stats.interventions += 1
+                by = self.stats.interventions_by_stage
+                by[i.stage] = by.get(i.stage, 0) + 1
         self._check_silence()
         self._last_packet_s = self.clock.now_s()
         with self.bus.batch():

@@ -51,6 +51,12 @@ AXES: tuple[Axis, ...] = tuple(Axis)
 FLOAT_NOISE = 1e-12
 
 
+#: what each stage of the safety envelope does to a command it changes (the run's summary)
+STAGE_WORDS = {"pose": "clamped into the envelope",
+               "rate": "held to the rig's speed and acceleration limits",
+               "joint": "clamped to a joint limit", "servo": "clamped to a servo's position limit"}
+
+
 @dataclass(frozen=True)
 class Intervention:
     """One limit that changed a command.
