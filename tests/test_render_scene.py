@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from animajaw.kinematics.pose import JawPose
-from animajaw.render.scene import CAMERAS, FaceScene, FrameInfo, overlay_text, vertex_normals
+from animajaw.render.meshes import vertex_normals
+from animajaw.render.scene import CAMERAS, FaceScene, FrameInfo, overlay_text
 from animajaw.render.skinstream import FaceModels, SkinStream
 
 SIZE = (240, 200)
@@ -210,7 +211,7 @@ def test_frame_normals_equal_the_area_weighted_sum_of_triangle_normals():
     """VertexNormals (sparse incidence built once) against the plain scatter of every
     triangle's cross product onto its corners, on an irregular mesh whose triangles differ in
     size (area weighting matters), and again after the points moved."""
-    from animajaw.render.scene import VertexNormals
+    from animajaw.render.meshes import VertexNormals
 
     rng = np.random.default_rng(3)
     pts = rng.normal(size=(60, 3))
@@ -276,7 +277,7 @@ def test_closed_parts_cull_their_inside_and_open_ones_do_not(models, states):
     pieces) cull, its linings (open) do not, and the picture with the open mouth is the same
     as with every side drawn, to a few pixels."""
     pv = pytest.importorskip("pyvista")
-    from animajaw.render.scene import inside_faces
+    from animajaw.render.meshes import inside_faces
 
     sphere = pv.Sphere(radius=0.1)
     pts = np.asarray(sphere.points)

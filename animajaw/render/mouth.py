@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from animajaw.render.meshes import cells
+
 MOUTH_RGB = (0.20, 0.06, 0.07)
 LINING_RADIUS_M = 0.12  # around the mouth centre: what can be seen through an open mouth
 LINING_DEPTH_M = 0.0005
@@ -20,12 +22,6 @@ LIP_FACE_DEPTH_M = 0.003
 LIP_FACE_REACH_M = 0.0004
 LIP_FACE_OPEN_M = 0.003
 LIP_FACE_RGB = (0.55, 0.25, 0.26)
-
-
-def _cells(polygons: np.ndarray) -> np.ndarray:
-    """VTK's cell array of same-sized polygons (k, m)."""
-    poly = np.asarray(polygons, dtype=np.int64)
-    return np.hstack([np.full((len(poly), 1), poly.shape[1], dtype=np.int64), poly]).ravel()
 
 
 def _slit(triangles: np.ndarray, lip_pairs: np.ndarray, skin_m: np.ndarray):
@@ -61,7 +57,7 @@ class MouthInside:
         tri = triangles[np.linalg.norm(centroid - face.mouth_centre_m, axis=1) < LINING_RADIUS_M]
         self.lining_nodes = np.unique(tri)
         local = np.searchsorted(self.lining_nodes, tri)[:, ::-1]
-        self.lining = pv.PolyData(self._lining_points(skin_m, normals), _cells(local))
+        self.lining = pv.PolyData(self._lining_points(skin_m, normals), cells(local))
         self.lining_actor = plotter.add_mesh(self.lining, color=MOUTH_RGB, ambient=0.35,
                                              diffuse=0.5, specular=0.0)
         self.lining_actor.prop.culling = "back"
@@ -71,7 +67,7 @@ class MouthInside:
         k = len(self.slit_nodes)
         a, b = (np.searchsorted(self.slit_nodes, edge[:, c]) for c in (0, 1))
         self.lip_faces = pv.PolyData(self._lip_face_points(skin_m),
-                                     _cells(np.column_stack([a, b, b + k, a + k])))
+                                     cells(np.column_stack([a, b, b + k, a + k])))
         self.lip_faces_actor = plotter.add_mesh(self.lip_faces, color=LIP_FACE_RGB, ambient=0.3,
                                                 diffuse=0.6, specular=0.05)
 
