@@ -109,7 +109,7 @@ def _check_rest(model: SkinModel) -> None:
     its inner layer (``SkinModel.through_inner_layer``), which every sample would inherit."""
     from animajaw.skin.simulator import SkinSimulator
 
-    through = SkinSimulator(model, "newton").rest_through
+    through = SkinSimulator(model, "newton", warn_through=False).rest_through  # said below
     if through:
         raise BakeError(f"{model.face.source}, {model.mode} mode: {through} of its {model.n_skin} "
                         "skin nodes settle under their inner layer at rest (pushed through by the "

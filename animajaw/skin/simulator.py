@@ -97,12 +97,14 @@ def make_solver(model: SkinModel, name: str, tol_n: float, **options) -> SkinSol
 
 
 class SkinSimulator:
-    """Steps a ``SkinModel`` through poses. See the module docstring for the solvers."""
+    """Steps a ``SkinModel`` through poses. See the module docstring for the solvers.
+    ``warn_through``: log a warning when the rest state has skin pushed through its inner layer
+    (``rest_through``; off for a caller that reports it itself)."""
 
     def __init__(self, model: SkinModel, solver: str = "newton", tol_n: float = 1e-5,
                  live_budget: int = 20, clock=None, extrapolate: bool = True,
                  live_newton: int = 1, bake=None, fallback: str = "newton", envelope=None,
-                 **solver_options):
+                 warn_through: bool = True, **solver_options):
         if solver not in SOLVERS:
             raise ValueError(f"solver = {solver!r}: expected one of {SOLVERS}")
         self.model = model
@@ -137,7 +139,7 @@ class SkinSimulator:
         self.rest_m = model.compose(kin, x_free)  # the settled rest state
         #: skin nodes of the rest state pushed through their inner layer (``through_inner_layer``)
         self.rest_through = int(model.through_inner_layer(self.rest_m[:model.n_skin]).size)
-        if self.rest_through:
+        if self.rest_through and warn_through:
             log.warning("skin: %d of the %d nodes of %s (%s mode) settle under their inner layer at "
                         "rest, pushed through it by the skin's pre-tension: the skin model does not "
                         "hold this face at this resolution (try fewer nodes)", self.rest_through,
