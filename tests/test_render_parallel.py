@@ -150,3 +150,22 @@ def test_a_worker_that_fails_names_itself_and_the_failure(models, tmp_path):
         pool.status.put(("error", 1, 7, "ValueError: no"))
         with pytest.raises(RenderWorkerError, match=r"^render worker 1 failed at frame 7: ValueError: no$"):
             pool.drain(lambda made: None, block=True)
+
+
+def test_a_split_movie_carries_its_voice_aligned_with_the_frames(models, tmp_path):
+    """The segments are joined first and the sound put in after: it starts with the first
+    frame and lasts as long as the frames."""
+    from dataclasses import replace
+
+    from test_render_sound import RATE, _clip, _offset_s, _probe
+
+    from animajaw.motions.audiosync import AudioTrack
+
+    clip = _clip(tmp_path / "v.wav")
+    track = replace(_track(), audio=AudioTrack(str(tmp_path / "v.wav"), 0.0))
+    result = render_track(track, tmp_path / "m.mp4", _opt(workers=2), models=models)
+    assert result.extra["processes"] == 2
+    streams, decoded = _probe(result.path)
+    assert any("Audio: aac" in s for s in streams)
+    assert abs(_offset_s(decoded, clip, 0.0)) <= 0.002
+    assert len(decoded) / RATE == pytest.approx(N_FRAMES / FPS, abs=0.07)
