@@ -152,6 +152,6 @@ def _run(args, kind: str, pool) -> int:
     made = ", ".join(f"{k} {v}" for k, v in sorted(result.extra.get("solvers", {}).items()))
     print(f"{where}: {result.frames} frames at {opt.fps:g} fps, {source}, "
           f"{opt.size_px[0]}x{opt.size_px[1]}, AA {opt.anti_aliasing}, {result.wall_s:.1f} s "
-          f"({result.extra.get('processes', 1)} drawing); skin by {made or opt.solver}")
+          f"({result.extra['processes']} drawing); skin by {made or opt.solver}")
     print(f"  {stages_line(result)}")
     return 0

@@ -18,6 +18,8 @@ log = logging.getLogger(__name__)
 
 EGL_WINDOW = "vtkEGLRenderWindow"
 OSMESA_WINDOW = "vtkOSOpenGLRenderWindow"
+#: the environment variable that sets how many threads Mesa's llvmpipe rasterises with
+LLVMPIPE_THREADS_VAR = "LP_NUM_THREADS"
 
 
 def has_display() -> bool:

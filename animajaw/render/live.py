@@ -40,7 +40,7 @@ VIEWER_NODES = 1500
 XRAY_OPACITY = 0.4
 #: thread pools of BLAS, OpenMP and Mesa's llvmpipe, limited to one thread in the viewer
 VIEWER_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
-                      "LP_NUM_THREADS")
+                      backend.LLVMPIPE_THREADS_VAR)
 
 
 def viewer_models(nodes: int | None, mode: str, solver: str = "auto", bake_files=()):

@@ -32,13 +32,13 @@ from collections import Counter
 from pathlib import Path
 
 from animajaw.errors import AnimajawError
+from animajaw.render.backend import LLVMPIPE_THREADS_VAR
 from animajaw.render.writer import EncodeError, FrameWriter
 
 SEGMENT_FRAMES = 30
 POLL_S = 1.0
 #: the most render processes by default (each holds a face, its bakes and a scene)
 MAX_WORKERS = 4
-THREADS_VAR = "LP_NUM_THREADS"
 
 
 class RenderWorkerError(AnimajawError):
@@ -143,9 +143,9 @@ class RenderPool:
         self.jobs = ctx.Queue()
         self.procs = []
         self.done: dict[int, dict] = {}
-        set_threads = THREADS_VAR not in os.environ
+        set_threads = LLVMPIPE_THREADS_VAR not in os.environ
         if set_threads:
-            os.environ[THREADS_VAR] = "1"
+            os.environ[LLVMPIPE_THREADS_VAR] = "1"
         try:
             for wid in range(1, self.processes):
                 p = ctx.Process(target=_worker, name=f"animajaw-render-{wid}", daemon=True,
@@ -157,7 +157,7 @@ class RenderPool:
             raise
         finally:
             if set_threads:
-                del os.environ[THREADS_VAR]
+                del os.environ[LLVMPIPE_THREADS_VAR]
 
     def __enter__(self) -> "RenderPool":
         return self
