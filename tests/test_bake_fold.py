@@ -4,8 +4,8 @@ mirrors the other half (skin.mirror: MirrorFold, mirror_partner, face_mirror; sk
 
 Checked here: the physics the fold rests on (Newton's rest states at mirrored poses are
 mirror images, on the procedural head exactly and on the MakeHuman head within its lip
-midline's 0.06 mm, where the skin under the chin buckles towards the side the jaw is shifted
-to); what counts as symmetric; that a folded fit follows a rest state that jumps at tx = 0
+midline's 0.06 mm; without the tissue term the skin under the chin buckles towards the side
+the jaw is shifted to, with it that skin follows the shift smoothly); what counts as symmetric; that a folded fit follows a rest state that jumps at tx = 0
 where an unfolded one cannot; and that the fold survives the bake file.
 """
 
@@ -73,19 +73,32 @@ def test_rest_states_at_mirrored_poses_are_mirror_images(face, bound_m):
     assert np.linalg.norm(right - left, axis=1).max() > 1e-3
 
 
-def test_the_skin_under_the_chin_buckles_to_the_side_the_jaw_shifts_to():
-    """Why the fold matters: on the MakeHuman head at a wide-open pose with the Adam's apple
-    up and forward, the skin on the throat's midline under the chin is pushed sideways by
-    millimetres, to the side of the jaw's lateral shift, for a shift of half a millimetre
-    either way: across tx = 0 the rest state jumps."""
-    face = Face.default(5000)
-    model = SkinModel(face, "open")
-    right, left = _rest_state(model, BUCKLED), _rest_state(model, _mirror_pose(BUCKLED))
+def _chin_shift(model, tx_m):
+    """The largest sideways difference (m) of the throat's midline under the chin between the
+    rest states at ``BUCKLED`` with the jaw shifted by +tx and by -tx."""
+    face = model.face
+    pose = np.array(BUCKLED)
+    pose[1] = tx_m
+    right, left = _rest_state(model, pose), _rest_state(model, _mirror_pose(pose))
     midline = np.flatnonzero((np.abs(face.points_m[:, 0]) < 1e-6) & (face.points_m[:, 1] < -0.07))
     assert midline.size
     dx = right[midline, 0] - left[midline, 0]
-    k = int(np.argmax(np.abs(dx)))
-    assert dx[k] > 2e-3, dx[k]  # pushed to +x when the jaw shifts to +x, by millimetres
+    return float(dx[np.argmax(np.abs(dx))])
+
+
+def test_the_skin_under_the_chin_follows_the_jaw_shift_without_the_buckle_the_tissue_stops():
+    """Why the fold was made: on the MakeHuman head at a wide-open pose with the Adam's apple up
+    and forward, the skin on the throat's midline under the chin of the springs without the
+    tissue term buckles sideways by millimetres, to the side of the jaw's lateral shift, for a
+    shift of half a millimetre either way (across tx = 0 the rest state jumps). With the tissue
+    it follows the shift smoothly: a tenth of the shift, a tenth of the response."""
+    from animajaw.skin.params import SkinParams
+
+    loose = SkinModel(Face.default(5000, params=SkinParams(tissue_stiffness_n_m3=0.0)), "open")
+    assert _chin_shift(loose, 0.5e-3) > 2e-3  # pushed to +x when the jaw shifts to +x
+    model = SkinModel(Face.default(5000), "open")
+    big, small = _chin_shift(model, 0.5e-3), _chin_shift(model, 0.05e-3)
+    assert 0 < big < 2e-3 and 0.7 < big / (10 * small) < 1.3, (big, small)
 
 
 def _toy(n_side=6):

@@ -120,18 +120,21 @@ def test_the_shipped_head_notes_its_source_and_licence():
 
 
 def test_the_default_face_is_the_makehuman_head_at_every_resolution():
-    """5k, 20k and 50k nodes are Loop refinements of the same head: the coarse vertices keep
-    their index and stay within a millimetre or so of where they were, and every region and
-    part is there at each level."""
-    coarse, fine, finest = Face.default(5000), Face.default(20000), Face.default(50000)
+    """Its Loop levels (3,838, 15,278 and 60,964 nodes) are refinements of the same head: the
+    coarse vertices keep their index and stay within a millimetre or so of where they were, and
+    every region and part is there at each level and at the half levels between them (5k and
+    20k nodes; tests/test_subdivide.py checks those against the level below)."""
+    coarse, fine, finest = Face.default(3000), Face.default(15000), Face.default(50000)
     assert coarse.n_nodes < fine.n_nodes < finest.n_nodes
-    assert abs(np.log(fine.n_nodes / 20000)) < abs(np.log(coarse.n_nodes / 20000))
     assert abs(np.log(finest.n_nodes / 50000)) < abs(np.log(fine.n_nodes / 50000))
     n = coarse.n_nodes
     moved = np.linalg.norm(fine.points_m[:n] - coarse.points_m, axis=1)
     assert np.median(moved) < 5e-4 and np.percentile(moved, 99) < 3e-3 and moved.max() < 6e-3
     assert np.all(fine.labels[:n] == coarse.labels)
-    for face in (coarse, fine, finest):
+    half, half_fine = Face.default(5000), Face.default(20000)
+    assert coarse.n_nodes < half.n_nodes < fine.n_nodes < half_fine.n_nodes < finest.n_nodes
+    assert half_fine.n_nodes >= 20000
+    for face in (coarse, half, fine, half_fine, finest):
         assert {R.REGION_NAMES[c] for c in np.unique(face.labels)} == set(R.REGION_CODES)
         assert {p.name for p in face.bones} >= {"upper_teeth", "lower_teeth", "tongue", "l_eye", "r_eye", "mandible"}
     assert "MakeHuman" in coarse.source

@@ -22,9 +22,10 @@ TOL_N = 1e-5
 #: Stated bounds on skin-skin spring length / initial length over the pose envelope. Open mode:
 #: the most stretched springs are the short ones where the free skin leaves each modiolus (the
 #: mouth's corner, which moves as a unit) at the widest opening, 37 degrees of hinge (a 60 mm
-#: incisal gape): 3.6x at 5k nodes, 4.5x at 20k (measured). Chewing mode, tested to its own
-#: range (18 degrees): the skin between the sealed lips and the chin, 2.3x at both.
-MAX_STRETCH = {"open": 4.8, "chewing": 2.6}
+#: incisal gape): 3.66x at 5k nodes (5,211), 4.51x at 20k (20,611), measured. Chewing mode,
+#: tested to its own range (18 degrees): the skin between the sealed lips and the chin, 2.61x
+#: and 2.35x.
+MAX_STRETCH = {"open": 4.8, "chewing": 2.8}
 #: the mandible, the maxilla and the teeth stay at least this deep under the skin at every pose
 MIN_DEPTH_M = 1e-3
 BONES = ("mandible", "maxilla", "upper_teeth", "lower_teeth")

@@ -1,6 +1,7 @@
 """Skin pushed through its inner layer: found (``SkinModel.through_inner_layer``), warned of by
-the simulator, refused by the bake. The shipped resolutions of the default head hold; its
-60,964-node level does not (the pre-tension pushes the chin's skin through)."""
+the simulator, refused by the bake. Every level of the default head holds, the finest too; without
+the tissue term (``SkinParams.tissue_stiffness_n_m3``) the levels finer than 15,278 nodes do not
+(the pre-tension pushes the chin's skin through)."""
 
 from __future__ import annotations
 
@@ -46,9 +47,9 @@ def test_nodes_under_their_own_anchor_are_found_at_any_pose():
     skin[jaw] = model.anchor_positions(pose)[jaw] + 1e-3 * v
     assert model.through_inner_layer(skin, pose).size == 0
 
-@pytest.mark.parametrize("nodes", [3000, 15000])
+@pytest.mark.parametrize("nodes", [3000, 5000, 15000, 20000, pytest.param(50000, marks=pytest.mark.slow)])
 @pytest.mark.parametrize("mode", ["open", "chewing"])
-def test_the_default_heads_shipped_levels_hold_their_skin_outside_the_inner_layer(nodes, mode):
+def test_the_default_heads_levels_hold_their_skin_outside_the_inner_layer(nodes, mode):
     sim = SkinSimulator(SkinModel(Face.default(nodes), mode), "newton")
     assert sim.rest_through == 0
     # and with a margin: the closest node stays most of the layer's depth out
@@ -58,11 +59,11 @@ def test_the_default_heads_shipped_levels_hold_their_skin_outside_the_inner_laye
     assert depth.min() > 0.5 * model.face.params.inner_depth_m
 
 
-@pytest.mark.slow
-def test_the_finest_level_is_pushed_through_warned_of_and_not_baked(tmp_path, caplog):
+def test_without_the_tissue_a_fine_level_is_pushed_through_warned_of_and_not_baked(tmp_path, caplog):
     from animajaw.bake.engine import BakeError, run_bake
+    from animajaw.skin.params import SkinParams
 
-    face = Face.default(50000)
+    face = Face.default(20000, params=SkinParams(tissue_stiffness_n_m3=0.0))
     model = SkinModel(face, "open")
     with caplog.at_level("WARNING", logger="animajaw.skin.simulator"):
         sim = SkinSimulator(model, "newton")

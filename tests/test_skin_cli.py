@@ -10,7 +10,7 @@ from animajaw.cli import main
 
 def _forces(data, x, frame=0):
     """Sum of the Hooke forces of every spring written in the file (eq. 3 and 4), per point,
-    plus the bending term's when the file has one (its Laplacian, areas and targets)."""
+    plus the bending and tissue terms' when the file has them (Laplacian, areas and targets)."""
     a, b = data["spring_a"], data["spring_b"]
     r, k = data["spring_rest_m"], data["spring_k_n_m"]
     d = x[a] - x[b]
@@ -19,14 +19,17 @@ def _forces(data, x, frame=0):
     out = np.zeros_like(x)
     np.add.at(out, a, f)
     np.add.at(out, b, -f)
-    if float(data["bend_modulus_n_m"]) > 0:
+    if float(data["bend_modulus_n_m"]) > 0 or float(data["tissue_stiffness_n_m3"]) > 0:
         import scipy.sparse as sp
 
         n = int(data["n_skin"])
         lap = sp.coo_matrix((data["bend_laplacian_val"], (data["bend_laplacian_row"], data["bend_laplacian_col"])),
                             shape=(n, n)).tocsr()
-        r = lap @ (x[:n] - x[n:]) - data["bend_target"][frame]
-        out[:n] -= float(data["bend_modulus_n_m"]) * (lap.T @ (r / data["bend_area_m2"][:, None]))
+        d = x[:n] - x[n:]
+        r = lap @ d - data["bend_target"][frame]
+        area = data["bend_area_m2"]
+        out[:n] -= float(data["bend_modulus_n_m"]) * (lap.T @ (r / area[:, None]))
+        out[:n] -= float(data["tissue_stiffness_n_m3"]) * area[:, None] * (d - data["tissue_target"][frame])
     return out
 
 
@@ -67,10 +70,13 @@ def test_simulate_with_bending_writes_what_the_check_needs(tmp_path, capsys):
     assert float(data["bend_modulus_n_m"]) == 7e-4
     for i in range(4):
         assert np.linalg.norm(_forces(data, pos[i], i)[free], axis=1).max() < tol
-    # the springs alone are not at rest there: the bending forces are part of the balance
-    springs_only = dict(data)
-    springs_only["bend_modulus_n_m"] = np.array(0.0)
-    assert np.linalg.norm(_forces(springs_only, pos[-1])[free], axis=1).max() > 10 * tol
+    # the springs alone are not at rest there: the bending and the tissue forces are each part of
+    # the balance
+    assert float(data["tissue_stiffness_n_m3"]) > 0
+    for term in ("bend_modulus_n_m", "tissue_stiffness_n_m3"):
+        without = dict(data)
+        without[term] = np.array(0.0)
+        assert np.linalg.norm(_forces(without, pos[-1])[free], axis=1).max() > 10 * tol, term
     assert main(["simulate", "chewing", "--bend-modulus", "-1", "--out", str(tmp_path / "x.npz")]) == 2
     assert "--bend-modulus" in capsys.readouterr().err
 
@@ -121,5 +127,7 @@ def test_simulate_runs_the_procedural_head_on_request(tmp_path, capsys):
         n_procedural = z["positions_m"].shape[1] // 2
     assert abs(n_procedural - 900) < 100
     assert main(["simulate", "chewing", "--nodes", "5000", "--frames", "2", "--out", str(out)]) == 0
+    from animajaw.skin.mesh_io import default_nodes
+
     with np.load(out) as z:
-        assert z["positions_m"].shape[1] // 2 == 3838
+        assert z["positions_m"].shape[1] // 2 == default_nodes(5000) != n_procedural

@@ -54,7 +54,20 @@ def bending(opening):
 
 @pytest.fixture(scope="module")
 def springs_only():
-    """The paper's spring set alone (no bending term)."""
+    """The paper's spring set alone (no bending, no tissue term)."""
+    return SkinModel(Face.procedural(900, params=SkinParams(bend_modulus_n_m=0.0,
+                                                            tissue_stiffness_n_m3=0.0)), "open")
+
+
+@pytest.fixture(scope="module")
+def bending_only():
+    """The springs and the bending term (no tissue term)."""
+    return SkinModel(Face.procedural(900, params=SkinParams(tissue_stiffness_n_m3=0.0)), "open")
+
+
+@pytest.fixture(scope="module")
+def tissue_only():
+    """The springs and the tissue term (no bending)."""
     return SkinModel(Face.procedural(900, params=SkinParams(bend_modulus_n_m=0.0)), "open")
 
 
@@ -65,7 +78,7 @@ def _perturbed(model, seed=0):
     return x
 
 
-@pytest.mark.parametrize("which", ["springs_only", "bending"])
+@pytest.mark.parametrize("which", ["springs_only", "bending", "tissue_only"])
 def test_forces_are_minus_the_energy_gradient(which, request):
     opening = request.getfixturevalue(which)
     sys_, x = opening.system, _perturbed(opening)
@@ -81,7 +94,7 @@ def test_forces_are_minus_the_energy_gradient(which, request):
             assert force[i, c] == pytest.approx(-grad, abs=1e-6 * max(1.0, abs(grad)))
 
 
-@pytest.mark.parametrize("which", ["springs_only", "bending"])
+@pytest.mark.parametrize("which", ["springs_only", "bending", "tissue_only"])
 def test_hessian_matches_finite_differences_of_the_force(which, request):
     opening = request.getfixturevalue(which)
     sys_, x = opening.system, _perturbed(opening, 2)
@@ -98,14 +111,14 @@ def test_hessian_matches_finite_differences_of_the_force(which, request):
     np.linalg.cholesky(hp)  # raises LinAlgError unless positive definite
 
 
-def test_bending_costs_nothing_at_the_generated_shape_or_under_a_rigid_motion(bending):
+def test_bending_costs_nothing_at_the_generated_shape_or_under_a_rigid_motion(bending_only):
     """The bending term alone (springs subtracted) is zero for the generated skin and its
     inner layer, and stays zero when both are turned and moved rigidly; a wrinkle costs more
     the shorter its wavelength (the fourth power, where springs offer nothing)."""
-    bend = bending.system.bending
-    face = bending.face
+    bend = bending_only.system.bending
+    face = bending_only.face
     x = np.vstack([face.points_m, face.anchors_m])
-    n = bending.n_skin
+    n = bending_only.n_skin
 
     def bend_energy(xa):
         return bend.energy(bend.residual(xa[:n] - xa[n:], xa[n:]))
@@ -125,6 +138,37 @@ def test_bending_costs_nothing_at_the_generated_shape_or_under_a_rigid_motion(be
         bumped[:n, 2] += 1e-4 * np.sin(2 * np.pi * y / wavelength)
         energies.append(bend_energy(bumped))
     assert energies[0] > 0 and 8.0 < energies[1] / energies[0] < 20.0
+
+
+def test_the_tissue_resists_sliding_at_any_wavelength_and_nothing_rigid(tissue_only):
+    """The tissue term alone (springs subtracted): zero for the generated skin and under a rigid
+    motion of skin and inner layer together; the skin slid over its held inner layer by u costs
+    kt/2 sum A |u|^2 (a zero-length spring per node, by area), whatever the slide's wavelength,
+    where the springs to the neighbours' anchors offer less and less on finer meshes."""
+    term = tissue_only.system.bending
+    face = tissue_only.face
+    kt = face.params.tissue_stiffness_n_m3
+    assert kt > 0 and term.modulus == 0.0
+    x = np.vstack([face.points_m, face.anchors_m])
+    n = tissue_only.n_skin
+
+    def energy(xa):
+        return term.energy(term.residual(xa[:n] - xa[n:], xa[n:]))
+
+    assert energy(x) == pytest.approx(0.0, abs=1e-15)
+    c, s_ = np.cos(0.5), np.sin(0.5)
+    rot = np.array([[c, -s_, 0], [s_, c, 0], [0, 0, 1]])
+    assert energy(x @ rot.T + [0.02, 0.0, -0.01]) == pytest.approx(0.0, abs=1e-12)
+    y = face.points_m[:, 1]
+    for wavelength in (0.08, 0.02):
+        u = np.zeros((n, 3))
+        u[:, 0] = 2e-4 * np.sin(2 * np.pi * y / wavelength)  # sideways, along the surface
+        slid = x.copy()
+        slid[:n] += u
+        expected = 0.5 * kt * np.sum(face.area_m2 * np.einsum("ij,ij->i", u, u))
+        assert energy(slid) == pytest.approx(expected, rel=1e-9)
+    with pytest.raises(ValueError, match=r"tissue_stiffness_n_m3 = -1.0: expected a number >= 0"):
+        SkinParams(tissue_stiffness_n_m3=-1.0)
 
 
 def _one_spring(k=50.0, m=0.01, rest=0.02):

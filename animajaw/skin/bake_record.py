@@ -18,8 +18,12 @@ from animajaw import __version__
 from animajaw.errors import AnimajawError
 
 #: The provenance keys compared when a bake is used, in the order the refusal names them.
-PROVENANCE_KEYS = ("face", "nodes", "mode", "lower_lip", "params", "envelope", "version",
+PROVENANCE_KEYS = ("face", "nodes", "mode", "lower_lip", "params", "model", "envelope", "version",
                    "face_hash")
+#: The revision of the skin's energy (``skin.energy``): raised whenever the physics changes in a
+#: way no parameter shows, so the bakes of the old physics are refused and the cache's names
+#: change. 2: the tissue term (``SkinParams.tissue_stiffness_n_m3``).
+SKIN_MODEL = 2
 #: Face arrays are hashed after rounding to this (m; weights are dimensionless): the hash
 #: names the face, not the last bits of the arithmetic that generated it.
 HASH_QUANTUM = 1e-8
@@ -35,7 +39,8 @@ class BakeMissing(AnimajawError, LookupError):
 
 def face_hash(face) -> str:
     """Hex digest of everything the skin's physics reads from ``face`` (geometry, regions,
-    rim, inner layer, kinematic weights, lip pairs, pivot) and its ``SkinParams``."""
+    rim, inner layer, kinematic weights, lip pairs, pivot), its ``SkinParams`` and the skin
+    model's revision (``SKIN_MODEL``)."""
     h = hashlib.sha256()
     for name in ("points_m", "anchors_m", "jaw_weight", "throat_skin_weight",
                  "throat_anchor_weight", "mouth_centre_m", "pivot_m"):
@@ -46,6 +51,7 @@ def face_hash(face) -> str:
         h.update(name.encode())
         h.update(np.ascontiguousarray(np.asarray(getattr(face, name), dtype=np.int64)).tobytes())
     h.update(json.dumps(asdict(face.params), sort_keys=True).encode())
+    h.update(f"skin model {SKIN_MODEL}".encode())
     return h.hexdigest()
 
 
@@ -55,7 +61,8 @@ def provenance(model, envelope_record: dict) -> dict:
     face = model.face
     return {"face": face.source, "face_hash": face_hash(face), "nodes": face.n_nodes,
             "mode": str(model.mode), "lower_lip": str(model.lower_lip),
-            "params": asdict(face.params), "envelope": envelope_record, "version": __version__}
+            "params": asdict(face.params), "model": SKIN_MODEL, "envelope": envelope_record,
+            "version": __version__}
 
 
 def expected_provenance(model, envelope=None) -> dict:

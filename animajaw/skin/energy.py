@@ -234,26 +234,38 @@ class SpringSystem:
 
 
 class Bending:
-    """Bending of the skin relative to its inner layer: with d = skin node - its own anchor
-    (n, 3), lap = A^-1 L (L the cotangent Laplacian of the generated skin, A the vertex areas),
+    """The skin's coupling to its inner layer beyond the springs: bending and tissue. With
+    d = skin node - its own anchor (n, 3), lap = A^-1 L (L the cotangent Laplacian of the
+    generated skin, A the vertex areas),
 
-        E = D/2 sum_i A_i |lap(d)_i - R_i lap(d_rest)_i|^2,
+        E = D/2 sum_i A_i |lap(d)_i - R_i lap(d_rest)_i|^2 + kt/2 sum_i A_i |d_i - R_i d_rest_i|^2,
 
     R_i the rotation of node i's inner layer: the rotation the jaw pose gives its anchor when
     the skin model knows it (``prime``), else the polar factor of its anchors' one-ring against
-    the rest one-ring, computed once per kinematic state. E is zero at the generated shape and
-    under any rigid motion of a neighbourhood with its anchors; it grows as the fourth power of
-    the wavenumber of a wrinkle, which the springs (no bending stiffness) cannot resist on fine
-    meshes. Its Hessian D L^T A^-1 L is constant."""
+    the rest one-ring, computed once per kinematic state. Both terms are zero at the generated
+    shape and under any rigid motion of a neighbourhood with its anchors.
+
+    - Bending (modulus D) grows as the fourth power of the wavenumber of a wrinkle, which the
+      springs (no bending stiffness) cannot resist on fine meshes.
+    - Tissue (stiffness kt per area): the subcutaneous layer's resistance to the skin sliding
+      over its inner layer. The springs' own resistance to that comes from the springs to the
+      neighbours' anchors, and falls as (edge / depth)^2 on finer meshes, where those springs
+      stand nearly along the normal; without it the finer levels' pre-tensioned skin slides off
+      its anchors and snaps through its inner layer.
+
+    The Hessian, D L^T A^-1 L + kt A, is constant."""
 
     def __init__(self, lap: sp.csr_matrix, area: np.ndarray, offsets_rest: np.ndarray,
-                 anchors_rest: np.ndarray, edges: np.ndarray, modulus: float):
+                 anchors_rest: np.ndarray, edges: np.ndarray, modulus: float, tissue: float = 0.0):
         self.lap = sp.csr_matrix(lap)
         self.lap_t = self.lap.T.tocsr()
         self.area = np.asarray(area, dtype=float)
         self.modulus = float(modulus)
-        self.q = (self.modulus * (self.lap_t @ sp.diags(1.0 / self.area) @ self.lap)).tocsr()
-        self.target_rest = (self.lap @ offsets_rest) / self.area[:, None]  # lap(d_rest), (n, 3)
+        self.tissue = float(tissue)
+        self.q = (self.modulus * (self.lap_t @ sp.diags(1.0 / self.area) @ self.lap)
+                  + sp.diags(self.tissue * self.area)).tocsr()
+        self.offsets_rest = np.asarray(offsets_rest, dtype=float)
+        self.target_rest = (self.lap @ self.offsets_rest) / self.area[:, None]  # lap(d_rest)
         e = np.asarray(edges)
         self._ei = np.concatenate([e[:, 0], e[:, 1]])
         self._ej = np.concatenate([e[:, 1], e[:, 0]])
@@ -262,18 +274,22 @@ class Bending:
         self._gather = sp.csr_matrix((np.ones(self._ei.size), (self._ei, np.arange(self._ei.size))),
                                      shape=(n, self._ei.size))
         self._anchors = None
-        self._target = None
+        self._target = None  # (2n, 3): A_i R_i lap(d_rest)_i over R_i d_rest_i
+
+    def _turn(self, rotations: np.ndarray) -> np.ndarray:
+        return np.vstack([self.area[:, None] * np.einsum("nij,nj->ni", rotations, self.target_rest),
+                          np.einsum("nij,nj->ni", rotations, self.offsets_rest)])
 
     def prime(self, anchors: np.ndarray, rotations: np.ndarray) -> None:
         """Give the rotations R_i (n, 3, 3) of the inner layer at ``anchors`` when they are known
         (the skin model knows them from the jaw pose); ``targets`` then uses them instead of the
         one-rings' polar decomposition (an SVD per node, costly every frame)."""
         self._anchors = np.array(anchors, dtype=float)
-        self._target = self.area[:, None] * np.einsum("nij,nj->ni", rotations, self.target_rest)
+        self._target = self._turn(rotations)
 
     def targets(self, anchors: np.ndarray) -> np.ndarray:
-        """A_i R_i lap(d_rest)_i (n, 3) for the anchors' current positions (cached; see
-        ``prime``)."""
+        """(2n, 3): A_i R_i lap(d_rest)_i over R_i d_rest_i for the anchors' current positions
+        (cached; see ``prime``)."""
         if self._anchors is not None and np.array_equal(anchors, self._anchors):
             return self._target
         cur = anchors[self._ej] - anchors[self._ei]
@@ -284,19 +300,25 @@ class Bending:
         u[:, :, 2] *= np.where(det < 0, -1.0, 1.0)[:, None]
         rot = u @ vt
         self._anchors = anchors.copy()
-        self._target = self.area[:, None] * np.einsum("nij,nj->ni", rot, self.target_rest)
+        self._target = self._turn(rot)
         return self._target
 
     def residual(self, offsets: np.ndarray, anchors: np.ndarray) -> np.ndarray:
-        """r = L d - A R lap(d_rest), (n, 3)."""
-        return self.lap @ offsets - self.targets(anchors)
+        """(2n, 3): the bending residual L d - A R lap(d_rest) over the tissue's d - R d_rest."""
+        return np.vstack([self.lap @ offsets, offsets]) - self.targets(anchors)
+
+    def _weights(self) -> np.ndarray:
+        return np.concatenate([self.modulus / self.area, self.tissue * self.area])
 
     def energy(self, r: np.ndarray) -> float:
-        return float(0.5 * self.modulus * np.einsum("ij,ij,i->", r, r, 1.0 / self.area))
+        return float(0.5 * np.einsum("ij,ij,i->", r, r, self._weights()))
 
     def gradient(self, r: np.ndarray) -> np.ndarray:
-        """dE/dd (n, 3): D L^T A^-1 r (the force on the skin nodes is minus this)."""
-        return self.modulus * (self.lap_t @ (r / self.area[:, None]))
+        """dE/dd (n, 3): D L^T A^-1 r_bend + kt A r_tissue (the force on the skin nodes is minus
+        this)."""
+        n = len(self.area)
+        return (self.modulus * (self.lap_t @ (r[:n] / self.area[:, None]))
+                + (self.tissue * self.area)[:, None] * r[n:])
 
     def energy_change(self, r0: np.ndarray, r1: np.ndarray) -> float:
-        return float(0.5 * self.modulus * np.einsum("ij,ij,i->", r1 - r0, r1 + r0, 1.0 / self.area))
+        return float(0.5 * np.einsum("ij,ij,i->", r1 - r0, r1 + r0, self._weights()))

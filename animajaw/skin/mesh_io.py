@@ -206,30 +206,44 @@ def load_face(path, regions_path=None, params: SkinParams | None = None,
 
 
 def _refined(points, tris, labels, n_nodes: int):
-    from animajaw.skin.subdivide import refine
+    return _resolution(points, tris, labels, n_nodes)[1:]
 
-    level, _ = _level(points, tris, n_nodes)
-    if level == 0:
-        return points, tris, labels
+
+def _resolution(points, tris, labels, n_nodes: int):
+    """(nodes, points, triangles, labels) of the refinement whose node count is nearest
+    ``n_nodes`` on a log scale, among the Loop levels and, between two of them, a level with the
+    moving skin one level finer (``refine(moving=True)``): the first level at or above ``n_nodes``,
+    the last below it and that one with its moving skin split, the only three that can be
+    nearest."""
+    from animajaw.skin.subdivide import level_counts, refine
+
     corners = _slit_corners(points, tris, labels)
     fixed = np.zeros(len(points), dtype=bool)
     fixed[corners] = True
     slit = boundary_vertices(tris, len(points)) & np.isin(labels, (R.UPPER_LIP, R.LOWER_LIP))
-    pts, tri, lab, _ = refine(points, tris, labels, level, fixed, pinned=slit)
-    return pts, tri, lab
-
-
-def _level(points, tris, n_nodes: int) -> tuple[int, int]:
-    from animajaw.skin.subdivide import levels_for
-
-    return levels_for(len(points), len(R.edges_of(tris)), len(tris), n_nodes)
+    counts = level_counts(len(points), len(R.edges_of(tris)), len(tris), n_nodes)
+    below = max([0] + [lv for lv, v in enumerate(counts) if v <= n_nodes])
+    options = [(below, False), (below, True)] + ([(below + 1, False)] if below + 1 < len(counts) else [])
+    best = None
+    for level, moving in options:
+        if moving:
+            pts, tri, lab, _ = refine(points, tris, labels, level, fixed, pinned=slit, moving=True)
+            count = len(pts)
+        else:
+            count = counts[level]
+        if best is None or abs(np.log(count / n_nodes)) < abs(np.log(best[0] / n_nodes)):
+            best = (count, level, moving)
+    count, level, moving = best
+    if level == 0 and not moving:
+        return count, points, tris, labels
+    pts, tri, lab, _ = refine(points, tris, labels, level, fixed, pinned=slit, moving=moving)
+    return len(pts), pts, tri, lab
 
 
 def default_nodes(n_nodes: int) -> int:
-    """The skin nodes ``default_face(n_nodes)`` has (its refinement level's count), without
-    building it: what a memory estimate should use."""
-    _, (points, tris, *_rest) = _default_arrays()
-    return _level(points, tris, int(n_nodes))[1]
+    """The skin nodes ``default_face(n_nodes)`` has (its refinement's count): what a memory
+    estimate should use."""
+    return len(_default_refined(int(n_nodes))[0])
 
 
 def _slit_corners(points, tris, labels) -> np.ndarray:

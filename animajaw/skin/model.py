@@ -97,12 +97,13 @@ class SkinModel:
         self.free = np.flatnonzero(~kin)
         self.mass_kg = face.params.areal_density_kg_m2 * face.area_m2  # (n,)
         self.system = SpringSystem(self.network, self.free)
-        if face.params.bend_modulus_n_m > 0:
+        if face.params.bend_modulus_n_m > 0 or face.params.tissue_stiffness_n_m3 > 0:
             from animajaw.skin.energy import Bending
             from animajaw.skin.face import cotangent_laplacian
             self.system.set_bending(Bending(cotangent_laplacian(face.points_m, face.triangles), face.area_m2,
                                             face.points_m - face.anchors_m, face.anchors_m, face.edges,
-                                            face.params.bend_modulus_n_m))
+                                            face.params.bend_modulus_n_m,
+                                            face.params.tissue_stiffness_n_m3))
         self._rest_all = np.vstack([face.points_m, face.anchors_m])
         # the share of the jaw's pose each anchor follows, and in chewing mode each rigid lip
         self.lip_shares = None

@@ -23,7 +23,7 @@ shared/reference/skin-physics.md). Two things hold it:
   springs, which shrink with the node's area, so with the springs alone the finer the face the
   sooner it folds. A bending modulus is the skin's own (E about 1 MPa, 2 mm thick) and gives the
   same physics at every resolution (``animajaw bench skin --bend-modulus 0`` prints what it
-  costs). 0 gives the paper's spring set alone.
+  costs). 0 with no tissue term (below) gives the paper's spring set alone.
 
 With both, the jaw field of ``regions.harmonic_jaw_weights`` and the modioli (``face``), the
 default head's skin stays connected over the whole pose envelope (tests/test_head_skin.py walks
@@ -31,8 +31,19 @@ every extreme at 5k and 20k nodes in both modes; its bounds and the figures behi
 are in docs/design-notes.md). The flap springs (``bend_stiffness_n_m`` > 0, e.g. 20 N/m), an
 older bending term, are off.
 
+Sliding: the own-anchor spring lies along the normal, so it resists only pushing and pulling,
+and the springs to the neighbours' anchors resist the skin sliding over its inner layer only in
+proportion to (edge / depth)^2: at the 6 mm depth, about half their stiffness at the head's
+3,838-node level and a twentieth at its 60,964-node level. Pressed inwards by the pre-tension,
+a compressed own-anchor spring pushes its node sideways, and on the finer levels that wins: the
+chin's skin slid off its anchors and settled through the inner layer (12 mm from its generated
+shape; 597 nodes under their anchors at 20,611 nodes). The *tissue* term
+(``tissue_stiffness_n_m3`` = 1e6 N/m^3, about a 6 kPa shear modulus over the 6 mm layer, in the
+range of soft subcutaneous tissue; ``energy.Bending``) holds each node to its place over its
+anchor with a stiffness per area, the same at every resolution.
+
 The generated shape is not exactly the rest state: the simulator first settles the rest pose
-(the skin moves about 2 mm towards its anchors).
+(the skin moves about 1 mm towards its anchors, at every level of the default head).
 """
 
 from __future__ import annotations
@@ -51,6 +62,10 @@ class SkinParams:
         (``energy.Bending``: D/2 int |lap(skin - anchor) - its rotated rest value|^2); 7e-4 N m
         (E about 1 MPa, 2 mm thick) by default, which keeps fine faces from folding (see above);
         0 is the paper's spring set alone.
+    tissue_stiffness_n_m3: the subcutaneous tissue's stiffness per area against the skin moving
+        from its place over its inner layer (``energy.Bending``: kt/2 int |d - R d_rest|^2, d the
+        node's offset from its anchor); it holds the skin from sliding over its anchors, which
+        the springs do less and less on finer meshes (see above). 0 for the springs alone.
     anchor_stiffness_n_m3: own-anchor spring stiffness per unit of the node's area (N/m per m^2).
     neighbour_anchor_stiffness_n_m3: the same for the springs to the neighbours' anchors (shared
         between the node's neighbours).
@@ -81,6 +96,7 @@ class SkinParams:
     skin_stiffness_n_m: float = 60.0
     bend_stiffness_n_m: float = 0.0
     bend_modulus_n_m: float = 7.0e-4
+    tissue_stiffness_n_m3: float = 1.0e6
     anchor_stiffness_n_m3: float = 4.0e6
     neighbour_anchor_stiffness_n_m3: float = 4.0e6
     lip_corner_stiffness_n_m: float = 20.0
@@ -108,6 +124,10 @@ class SkinParams:
             value = getattr(self, name)
             if not value > 0:
                 raise ValueError(f"SkinParams: {name} = {value!r}: expected a positive number")
+        for name in ("bend_modulus_n_m", "tissue_stiffness_n_m3"):
+            value = getattr(self, name)
+            if not value >= 0:
+                raise ValueError(f"SkinParams: {name} = {value!r}: expected a number >= 0 (0 for none)")
         if not 0 < self.pretension_ratio <= 1:
             raise ValueError(
                 f"SkinParams: pretension_ratio = {self.pretension_ratio!r}: expected in (0, 1]"

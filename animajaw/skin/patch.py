@@ -71,7 +71,8 @@ class SkinPatch:
             both = (local[e[:, 0]] >= 0) & (local[e[:, 1]] >= 0)
             pts, anchors = face.points_m[self.points], face.anchors_m[self.points]
             self.system.set_bending(Bending(lap_w, bending.area[self.points], pts - anchors,
-                                            anchors, local[e[both]], bending.modulus))
+                                            anchors, local[e[both]], bending.modulus,
+                                            bending.tissue))
         self.newton = NewtonSolver(self, tol_n=tol_n, preconditioner="cholesky")
         self.last = None  # the SolveInfo of the last ``rest``
 

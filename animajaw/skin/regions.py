@@ -38,6 +38,9 @@ REGION_NAMES = {code: name for name, code in REGION_CODES.items()}
 
 #: Regions carried by the lower jaw (jaw weight 1 before blending).
 JAW_REGIONS = (LOWER_FACE, LOWER_LIP)
+#: Regions the jaw and the larynx move (all but the upper face and the held skin): where a
+#: refinement spends its nodes first (``subdivide.refine(moving=True)``).
+MOVING_REGIONS = (LOWER_FACE, UPPER_LIP, LOWER_LIP, THROAT, ADAMS_APPLE)
 
 
 def edges_of(triangles: np.ndarray) -> np.ndarray:

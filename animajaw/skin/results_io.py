@@ -14,11 +14,13 @@ Arrays of the .npz (n skin nodes, F frames, m springs; points are skin nodes the
                           lip_gap_m, wall_s, converged, folded (triangles turned over)
   bone_<name>_points_m (F, k, 3), bone_<name>_triangles (T, 3)
   solver, mode, tol_n, description (strings / scalars)
-  bend_modulus_n_m ()     the bending modulus D (0: springs alone); when D > 0 also
-  bend_laplacian_row/_col/_val, bend_area_m2 (n,), bend_target (F, n, 3): the cotangent
-                          Laplacian L, the vertex areas A and, per frame, t = A R lap(d_rest)
+  bend_modulus_n_m ()     the bending modulus D; tissue_stiffness_n_m3 () the tissue's kt (both 0:
+                          springs alone); when either is not, also
+  bend_laplacian_row/_col/_val, bend_area_m2 (n,), bend_target (F, n, 3), tissue_target
+                          (F, n, 3): the cotangent Laplacian L, the vertex areas A and, per
+                          frame, t = A R lap(d_rest) and s = R d_rest
 Re-check a frame: f = sum over springs of -k (|l| - r) l / |l| at a (and minus at b), with
-l = x_a - x_b; with bending also f_skin -= D L^T ((L d - t) / A), d = skin - own anchor
+l = x_a - x_b; then f_skin -= D L^T ((L d - t) / A) + kt A (d - s), d = skin - own anchor
 (rows of skin nodes); the max over free points should be below tol_n.
 """
 
@@ -58,11 +60,13 @@ def save_npz(path, model, frames, t_s, solver: str, tol_n: float) -> Path:
     }
     bend = model.system.bending
     arrays["bend_modulus_n_m"] = np.array(bend.modulus if bend is not None else 0.0)
+    arrays["tissue_stiffness_n_m3"] = np.array(bend.tissue if bend is not None else 0.0)
     if bend is not None:
         lap = bend.lap.tocoo()
+        targets = np.stack([_bend_target(model, fr) for fr in frames])  # (F, 2n, 3)
+        n = model.n_skin
         arrays.update(bend_laplacian_row=lap.row, bend_laplacian_col=lap.col, bend_laplacian_val=lap.data,
-                      bend_area_m2=bend.area,
-                      bend_target=np.stack([_bend_target(model, fr) for fr in frames]))
+                      bend_area_m2=bend.area, bend_target=targets[:, :n], tissue_target=targets[:, n:])
     for f in fields(FrameDiagnostics):
         arrays[f"diag_{f.name}"] = np.array([getattr(fr.diagnostics, f.name) for fr in frames])
     for bone in model.face.bones:
@@ -74,8 +78,8 @@ def save_npz(path, model, frames, t_s, solver: str, tol_n: float) -> Path:
 
 
 def _bend_target(model, frame) -> np.ndarray:
-    """The bending targets the solver used at ``frame``: the model primes them with the
-    rotations its pose gives (``SkinModel.kinematic_positions``)."""
+    """The bending and tissue targets (2n, 3) the solver used at ``frame``: the model primes them
+    with the rotations its pose gives (``SkinModel.kinematic_positions``)."""
     anchors = model.kinematic_positions(frame.pose)[model.n_skin:]
     return model.system.bending.targets(anchors)
 

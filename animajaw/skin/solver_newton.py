@@ -24,7 +24,8 @@ method:
   it gave cut the residual by less than 4x (a kept Hessian from too far away converges
   linearly);
 - a backtracking (Armijo) line search on the energy: a step is taken only if the energy
-  decreases, so the energy never increases along the iterations;
+  decreases, so the energy never increases along the iterations (but for changes below the
+  energy's rounding, where a step must lower the largest force instead);
 - the caller warm-starts from the previous frame moved by the anchors' rigid motion.
 
 Stopping: the largest residual force on a free node below ``tol_n`` (N); portable across
@@ -41,6 +42,9 @@ import numpy as np
 from animajaw.skin.factor import SparseFactor
 
 log = logging.getLogger(__name__)
+
+#: energy changes within this fraction of the energy are below its rounding (16 ulps)
+_ROUNDING = 16 * np.finfo(float).eps
 
 
 @dataclass(frozen=True)
@@ -215,7 +219,11 @@ class NewtonSolver:
                 _, f_new, g_new = sys_.energy_and_forces(trial, keep_geometry=True)
                 # the change itself, not a difference of totals (rounding, see energy_change)
                 change = sys_.energy_change(geom, g_new)
-                if change <= 1e-4 * alpha * slope:
+                # at the rounding floor of the energy (the last steps of a tight tolerance, where
+                # the terms' changes are summed from residuals of millimetres) the change says
+                # nothing: a step that lowers the largest force is taken instead
+                if change <= 1e-4 * alpha * slope or (
+                        abs(change) <= _ROUNDING * abs(energy) and _max_norm(f_new) < residual):
                     e_new = energy + change
                     accepted = True
                     break
