@@ -224,19 +224,21 @@ def _resolution(points, tris, labels, n_nodes: int):
     counts = level_counts(len(points), len(R.edges_of(tris)), len(tris), n_nodes)
     below = max([0] + [lv for lv, v in enumerate(counts) if v <= n_nodes])
     options = [(below, False), (below, True)] + ([(below + 1, False)] if below + 1 < len(counts) else [])
-    best = None
+    best, half = None, None
     for level, moving in options:
-        if moving:
-            pts, tri, lab, _ = refine(points, tris, labels, level, fixed, pinned=slit, moving=True)
-            count = len(pts)
+        if moving:  # its count is known only once made: kept, in case it is the one
+            half = refine(points, tris, labels, level, fixed, pinned=slit, moving=True)[:3]
+            count = len(half[0])
         else:
             count = counts[level]
         if best is None or abs(np.log(count / n_nodes)) < abs(np.log(best[0] / n_nodes)):
             best = (count, level, moving)
     count, level, moving = best
-    if level == 0 and not moving:
+    if moving:
+        return (count, *half)
+    if level == 0:
         return count, points, tris, labels
-    pts, tri, lab, _ = refine(points, tris, labels, level, fixed, pinned=slit, moving=moving)
+    pts, tri, lab, _ = refine(points, tris, labels, level, fixed, pinned=slit)
     return len(pts), pts, tri, lab
 
 
