@@ -68,9 +68,7 @@ def vertex_normals_and_areas(points: np.ndarray, triangles: np.ndarray):
 
 def boundary_vertices(triangles: np.ndarray, n_nodes: int) -> np.ndarray:
     """(n,) bool: vertices on an edge used by exactly one triangle."""
-    e = np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]])
-    e.sort(axis=1)
-    uniq, count = np.unique(e, axis=0, return_counts=True)
+    uniq, count = R.edges_of(triangles, return_counts=True)
     out = np.zeros(n_nodes, dtype=bool)
     out[uniq[count == 1].ravel()] = True
     return out

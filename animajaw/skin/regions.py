@@ -43,12 +43,17 @@ JAW_REGIONS = (LOWER_FACE, LOWER_LIP)
 MOVING_REGIONS = (LOWER_FACE, UPPER_LIP, LOWER_LIP, THROAT, ADAMS_APPLE)
 
 
-def edges_of(triangles: np.ndarray) -> np.ndarray:
-    """Unique undirected edges (E, 2) of an (F, 3) triangle array, smaller index first."""
-    tri = np.asarray(triangles)
+def edges_of(triangles: np.ndarray, return_counts: bool = False):
+    """Unique undirected edges (E, 2) of an (F, 3) triangle array, smaller index first, in
+    lexicographic order; with ``return_counts`` also how many triangles use each (E,)."""
+    tri = np.asarray(triangles, dtype=np.int64)
     e = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
     e.sort(axis=1)
-    return np.unique(e, axis=0)
+    # one int64 key per edge: a 1-D unique is several times faster than np.unique(axis=0)
+    span = int(e.max()) + 1 if e.size else 1
+    keys, counts = np.unique(e[:, 0] * span + e[:, 1], return_counts=True)
+    edges = np.column_stack([keys // span, keys % span])
+    return (edges, counts) if return_counts else edges
 
 
 def adjacency(n_nodes: int, edges: np.ndarray) -> sp.csr_matrix:
