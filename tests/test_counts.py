@@ -8,7 +8,8 @@ import pytest
 
 from animajaw.cli import main
 from animajaw.control.plot import plot_telemetry
-from animajaw.control.records import TickCounts, TickRecord, is_overrun
+from animajaw.control.counts import TickCounts, is_overrun
+from animajaw.control.records import TickRecord
 from animajaw.control.telemetry import read_telemetry
 from animajaw.render.tracks import load_track
 

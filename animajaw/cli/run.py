@@ -237,7 +237,7 @@ def intervention_words(stats: dict) -> str:
 def report(setup, result) -> int:
     """The run's summary: every count (overruns, skipped ticks, stale reads, retries, injected
     faults; :meth:`TickCounts.words`, the same numbers as the end record and the plot)."""
-    from animajaw.control.records import TickCounts
+    from animajaw.control.counts import TickCounts
     from animajaw.control import mic, voicesync
     from animajaw.control.tracking import Tracking, words
 

@@ -29,11 +29,9 @@ replies, so only the reply's share of the wire time is emulated.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import select
-import signal
 import subprocess
 import sys
 import time

@@ -37,8 +37,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Protocol
 
-from animajaw.control.records import (FaultKind, TickCounts, TickFault, TickRecord, is_overrun,
-                                     pose_or_none)
+from animajaw.control.counts import TickCounts, is_overrun
+from animajaw.control.records import FaultKind, TickFault, TickRecord, pose_or_none
 from animajaw.control.tracking import TrackingStats
 from animajaw.errors import AnimajawError
 from animajaw.kinematics.pose import JawPose

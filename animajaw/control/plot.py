@@ -19,7 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from animajaw.control.records import FaultKind, TickCounts, is_overrun
+from animajaw.control.counts import TickCounts, is_overrun
+from animajaw.control.records import FaultKind
 from animajaw.control.telemetry import Telemetry, read_telemetry
 from animajaw.control.tracking import TRANSLATION, Tracking, tracking_of
 from animajaw.errors import AnimajawError, DataFileError

@@ -20,7 +20,8 @@ from enum import StrEnum
 
 from animajaw.control.loop import (DEFAULT_RATE_HZ, LOST_AFTER_TICKS, ControlLoop, LoopConfig, LoopStop,
                                    feed_forward_leads)
-from animajaw.control.records import End, Event, Header, ServoEntry, TickCounts, part_tuple
+from animajaw.control.counts import TickCounts
+from animajaw.control.records import End, Event, Header, ServoEntry, part_tuple
 from animajaw.errors import AnimajawError, CommError, PortError, PortLostError, ServoError, TelemetryError
 
 log = logging.getLogger(__name__)

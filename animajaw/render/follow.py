@@ -19,7 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from animajaw.control.records import End, Header, RecordError, TickCounts, TickRecord, parse_record
+from animajaw.control.counts import TickCounts
+from animajaw.control.records import End, Header, RecordError, TickRecord, parse_record
 from animajaw.kinematics.pose import JawPose
 
 log = logging.getLogger(__name__)

@@ -152,7 +152,7 @@ def _fault_summaries(ticks, period_s: float, end=None) -> tuple[np.ndarray, tupl
     (:meth:`~animajaw.control.records.TickCounts.overlay`, the counts of the run summary). The
     end record's injected faults count from the first tick (those of the start-up) or at the
     last (those after the loop), so the last frame says what the run summary says."""
-    from animajaw.control.records import TickCounts
+    from animajaw.control.counts import TickCounts
 
     counts = TickCounts()
     count, text = [], []

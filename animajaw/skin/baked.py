@@ -25,9 +25,10 @@ then covers the half of the pose box with tx >= 0 only: every sample with tx < 0
 into it (so the half has all the samples), and a pose with tx < 0 is evaluated at its mirror
 and the result mirrored back. That is not only half the work: where the skin under the chin
 buckles (the jaw wide open, the Adam's apple up and forward) it buckles to the side the jaw is
-shifted to, about 3.5 mm either way, so across tx = 0 the rest state jumps, which no smooth
+shifted to, about 3.5 mm either way, so across tx = 0 the rest state jumped, which no smooth
 function of the pose follows (the unfolded fit missed there by 4 mm); on each half it is
-smooth.
+smooth. (That was before the tissue term, ``SkinParams.tissue_stiffness_n_m3``, which stops the
+buckle: the fold is kept, as it halves the domain the fit has to cover.)
 Where the rest state is smooth across tx = 0 the fold gains little and can cost a little (a
 quick bake of the procedural head at 1,500 nodes: 0.37 mm largest held-out miss folded, 0.27 mm
 not, measured); on the MakeHuman head at 3,838 nodes it cut the open mode's largest miss on

@@ -9,7 +9,8 @@ paper's method) run the first ``--explicit-frames`` frames and stop after ``--ca
 Benchmarks print figures; they assert nothing.
 
 The face is the default head (``--face procedural`` for the procedural one, or a mesh file);
-a size picks its refinement level (the default head: 3,838 nodes for 5,000, 15,278 for 20,000).
+a size picks its refinement level (the default head: 5,211 nodes for 5,000, 20,611 for 20,000,
+60,964 for 50,000).
 The defaults finish in well under a minute (5,000 nodes, 10 frames, newton, live and rk4,
 explicit solvers capped at 10 s); ``--full`` runs the long sweep (5,000 and 20,000 nodes, 30
 frames, every solver family, 60 s caps: several minutes). A progress bar on stderr shows which

@@ -146,9 +146,9 @@ class SkinModel:
         """Indices of the skin nodes of ``skin_m`` (n, 3) at ``pose`` lying at or under their
         own inner-layer anchor, along the anchor's outward offset turned with it. A spring to an
         anchor has a second rest length past the anchor, so a load that pushes the skin through
-        its inner layer can leave it there: a state with no anatomical meaning (the default
-        head at 60,964 nodes settles with 527 nodes under the chin pushed through by the
-        pre-tension; docs/design-notes.md)."""
+        its inner layer can leave it there: a state with no anatomical meaning (without the
+        tissue term the default head at 60,964 nodes settles with 527 nodes under the chin
+        pushed through by the pre-tension; docs/design-notes.md)."""
         f = self.face
         out = f.points_m - f.anchors_m
         out = out / np.linalg.norm(out, axis=1, keepdims=True)
