@@ -251,7 +251,7 @@ def test_chewing_lips_are_one_rigid_body_with_their_anchors(faces):
     assert np.allclose(w[lips], CHEWING_LIP_SHARE)
     chin = face.labels == R.LOWER_FACE
     assert w[chin].max() > 0.9  # the chin's tissue goes with the jaw
-    bend = model.system.bending
+    bend = model.system.coupling
     target = bend.targets(x[n:])
     rest = bend.area[:, None] * bend.target_rest
     k = np.flatnonzero(chin)[np.argmax(w[chin])]

@@ -48,7 +48,7 @@ BEND_N_M = SkinParams().bend_modulus_n_m
 
 @pytest.fixture(scope="module")
 def bending(opening):
-    assert BEND_N_M > 0 and opening.system.bending is not None
+    assert BEND_N_M > 0 and opening.system.coupling is not None
     return opening
 
 
@@ -115,7 +115,7 @@ def test_bending_costs_nothing_at_the_generated_shape_or_under_a_rigid_motion(be
     """The bending term alone (springs subtracted) is zero for the generated skin and its
     inner layer, and stays zero when both are turned and moved rigidly; a wrinkle costs more
     the shorter its wavelength (the fourth power, where springs offer nothing)."""
-    bend = bending_only.system.bending
+    bend = bending_only.system.coupling
     face = bending_only.face
     x = np.vstack([face.points_m, face.anchors_m])
     n = bending_only.n_skin
@@ -145,7 +145,7 @@ def test_the_tissue_resists_sliding_at_any_wavelength_and_nothing_rigid(tissue_o
     motion of skin and inner layer together; the skin slid over its held inner layer by u costs
     kt/2 sum A |u|^2 (a zero-length spring per node, by area), whatever the slide's wavelength,
     where the springs to the neighbours' anchors offer less and less on finer meshes."""
-    term = tissue_only.system.bending
+    term = tissue_only.system.coupling
     face = tissue_only.face
     kt = face.params.tissue_stiffness_n_m3
     assert kt > 0 and term.modulus == 0.0

@@ -1,5 +1,6 @@
 """Energy, forces and the sparse Hessian of a spring network over its free nodes (vectorised),
-optionally with a bending term (:class:`Bending`; the skin model adds it unless its modulus is 0).
+optionally with the skin's coupling to its inner layer beyond the springs (:class:`LayerCoupling`:
+bending and tissue; the skin model adds it unless both are 0).
 
 For a spring joining points a and b with l = x_a - x_b, rest length r and stiffness k:
 
@@ -59,21 +60,21 @@ class SpringSystem:
         self._incidence_t = sp.csr_matrix((vals, (cols, rows)), shape=(self.n_free, m))
         self._build_pattern()
         self.n_skin = network.n_skin
-        self._bend = None
+        self._coupling = None
 
     @property
-    def bending(self) -> "Bending | None":
-        return self._bend
+    def coupling(self) -> "LayerCoupling | None":
+        return self._coupling
 
-    def set_bending(self, bending: "Bending | None") -> None:
-        """Add a bending energy (see :class:`Bending`) to the springs'; None removes it. Its
-        Hessian D L^T A^-1 L is constant and stays apart from the springs' block pattern
+    def set_coupling(self, coupling: "LayerCoupling | None") -> None:
+        """Add the bending and tissue energy (see :class:`LayerCoupling`) to the springs'; None
+        removes it. Its Hessian D L^T A^-1 L + kt A is constant and stays apart from the springs' block pattern
         (``hessian`` adds it on request, ``product`` applies it per coordinate): merged into
         the springs' 3x3 blocks it would triple their number (two-ring stencil), and both the
         assembly and the products of every Newton step with it."""
-        self._bend = bending
-        if bending is not None:
-            self._bend_qff = bending.q[self.free][:, self.free].tocsr()
+        self._coupling = coupling
+        if coupling is not None:
+            self._coupling_qff = coupling.q[self.free][:, self.free].tocsr()
 
     # -- pattern --------------------------------------------------------------------------
     def _build_pattern(self):
@@ -109,11 +110,11 @@ class SpringSystem:
         return x_all[:n] - x_all[n:2 * n]
 
     def energy(self, x_all: np.ndarray) -> float:
-        """Elastic energy (J) of the active springs (and the bending term, if set)."""
+        """Elastic energy (J) of the active springs (and the coupling, if set)."""
         return self.energy_and_forces(x_all)[0]
 
     def forces(self, x_all: np.ndarray) -> np.ndarray:
-        """Forces on the free nodes, (n_free, 3) N (eq. 4, plus bending if set)."""
+        """Forces on the free nodes, (n_free, 3) N (eq. 4, plus the coupling if set)."""
         return self.energy_and_forces(x_all)[1]
 
     def energy_and_forces(self, x_all: np.ndarray, keep_geometry: bool = False):
@@ -125,10 +126,10 @@ class SpringSystem:
         energy = float(0.5 * np.einsum("i,i,i->", self.k, e, e))
         force = -(self._incidence_t @ w)
         off = None
-        if self._bend is not None:
-            off = self._bend.residual(self._offsets(x_all), x_all[self.n_skin:2 * self.n_skin])
-            energy += self._bend.energy(off)
-            force -= self._bend.gradient(off)[self.free]
+        if self._coupling is not None:
+            off = self._coupling.residual(self._offsets(x_all), x_all[self.n_skin:2 * self.n_skin])
+            energy += self._coupling.energy(off)
+            force -= self._coupling.gradient(off)[self.free]
         if keep_geometry:
             return energy, force, (d, length, off)
         return energy, force
@@ -144,8 +145,8 @@ class SpringSystem:
         dd = d1 - d0
         dl = np.einsum("ij,ij->i", dd, d0 + d1) / (l0 + l1)
         change = float(0.5 * np.einsum("i,i,i->", self.k, dl, l0 + l1 - 2.0 * self.rest))
-        if self._bend is not None:  # the quadratic term's change, without subtracting totals
-            change += self._bend.energy_change(o0, o1)
+        if self._coupling is not None:  # the quadratic term's change, without subtracting totals
+            change += self._coupling.energy_change(o0, o1)
         return change
 
     def stretch(self, x_all: np.ndarray, rest_override=None) -> np.ndarray:
@@ -154,11 +155,11 @@ class SpringSystem:
         return length / np.maximum(self.rest if rest_override is None else rest_override, _EPS_M)
 
     def hessian(self, x_all: np.ndarray, project: bool = True, geometry=None,
-                bending: bool = True) -> sp.spmatrix:
+                coupling: bool = True) -> sp.spmatrix:
         """Hessian of the energy w.r.t. the free coordinates, (3 n_free, 3 n_free): BSR of
-        the springs, plus the bending term's constant part when one is set and ``bending``
+        the springs, plus the coupling's constant part when one is set and ``coupling``
         (then a CSR sum). The Newton solver takes the springs' part alone and applies the
-        bending part with ``product``.
+        coupling's part with ``product``.
 
         project=True clamps the transverse term of compressed springs at 0 (PSD blocks).
         geometry: the (vectors, lengths) that ``energy_and_forces`` kept at ``x_all``."""
@@ -185,24 +186,24 @@ class SpringSystem:
         data = np.ascontiguousarray((self._scatter @ six.T)[:, _SYM_TO_FULL]).reshape(-1, 3, 3)
         n3 = 3 * self.n_free
         h = sp.bsr_matrix((data, self._block_cols, self._indptr), shape=(n3, n3))
-        if bending and self._bend is not None:
-            return (h.tocsr() + sp.kron(self._bend_qff, sp.identity(3), format="csr")).tocsr()
+        if coupling and self._coupling is not None:
+            return (h.tocsr() + sp.kron(self._coupling_qff, sp.identity(3), format="csr")).tocsr()
         return h
 
     def product(self, h_springs: sp.bsr_matrix):
         """v -> H v for the full Hessian from the springs' part ``h_springs`` (``hessian(...,
-        bending=False)``): the bending term's constant scalar matrix is applied to the three
+        coupling=False)``): the coupling's constant scalar matrix is applied to the three
         coordinates at once."""
-        if self._bend is None:
+        if self._coupling is None:
             return lambda v: h_springs @ v
-        q = self._bend_qff
+        q = self._coupling_qff
         return lambda v: h_springs @ v + (q @ v.reshape(-1, 3)).ravel()
 
     def diagonal_blocks_of(self, h_springs: sp.bsr_matrix) -> np.ndarray:
-        """(n_free, 3, 3) diagonal blocks of the full Hessian (bending's diagonal added)."""
+        """(n_free, 3, 3) diagonal blocks of the full Hessian (the coupling's diagonal added)."""
         blocks = h_springs.data[self.diagonal_blocks].copy()
-        if self._bend is not None:
-            blocks += self._bend_qff.diagonal()[:, None, None] * np.eye(3)
+        if self._coupling is not None:
+            blocks += self._coupling_qff.diagonal()[:, None, None] * np.eye(3)
         return blocks
 
     def scalar_stiffness(self, x_all: np.ndarray) -> sp.csr_matrix:
@@ -221,19 +222,19 @@ class SpringSystem:
         vals = np.concatenate([w[fa >= 0], w[fb >= 0], -w[both], -w[both]])
         n = self.n_free
         out = sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
-        return out if self._bend is None else (out + self._bend_qff).tocsr()
+        return out if self._coupling is None else (out + self._coupling_qff).tocsr()
 
     def node_stiffness(self) -> np.ndarray:
         """Sum of the stiffnesses of the springs at each free node, (n_free,) N/m."""
         out = np.zeros(self.n_free)
         np.add.at(out, self.fa[self.fa >= 0], self.k[self.fa >= 0])
         np.add.at(out, self.fb[self.fb >= 0], self.k[self.fb >= 0])
-        if self._bend is not None:
-            out += self._bend_qff.diagonal()
+        if self._coupling is not None:
+            out += self._coupling_qff.diagonal()
         return out
 
 
-class Bending:
+class LayerCoupling:
     """The skin's coupling to its inner layer beyond the springs: bending and tissue. With
     d = skin node - its own anchor (n, 3), lap = A^-1 L (L the cotangent Laplacian of the
     generated skin, A the vertex areas),

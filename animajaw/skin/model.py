@@ -98,9 +98,9 @@ class SkinModel:
         self.mass_kg = face.params.areal_density_kg_m2 * face.area_m2  # (n,)
         self.system = SpringSystem(self.network, self.free)
         if face.params.bend_modulus_n_m > 0 or face.params.tissue_stiffness_n_m3 > 0:
-            from animajaw.skin.energy import Bending
+            from animajaw.skin.energy import LayerCoupling
             from animajaw.skin.face import cotangent_laplacian
-            self.system.set_bending(Bending(cotangent_laplacian(face.points_m, face.triangles), face.area_m2,
+            self.system.set_coupling(LayerCoupling(cotangent_laplacian(face.points_m, face.triangles), face.area_m2,
                                             face.points_m - face.anchors_m, face.anchors_m, face.edges,
                                             face.params.bend_modulus_n_m,
                                             face.params.tissue_stiffness_n_m3))
@@ -133,7 +133,7 @@ class SkinModel:
 
     def anchor_rotations(self, pose: JawPose, nodes=slice(None)) -> np.ndarray:
         """(k, 3, 3) the turn of the anchors of ``nodes`` at ``pose``: their share of the
-        hinge, about x (what the bending term's ``prime`` takes)."""
+        hinge, about x (what the coupling's ``prime`` takes)."""
         angle = np.asarray(self.anchor_weight[nodes] * pose.hinge_rad, dtype=float)
         c, s = np.cos(angle), np.sin(angle)
         rot = np.zeros((angle.size, 3, 3))
@@ -176,9 +176,9 @@ class SkinModel:
         out = np.empty((2 * n, 3))
         out[:n] = skin
         out[n:] = anchors
-        bending = self.system.bending
-        if bending is not None:  # each anchor turns by its share of the hinge, about x
-            bending.prime(anchors, self.anchor_rotations(pose))
+        coupling = self.system.coupling
+        if coupling is not None:  # each anchor turns by its share of the hinge, about x
+            coupling.prime(anchors, self.anchor_rotations(pose))
         return out
 
     def compose(self, x_kin: np.ndarray, x_free: np.ndarray) -> np.ndarray:

@@ -18,7 +18,7 @@ shared/reference/skin-physics.md). Two things hold it:
 - *skin pre-tension*: the skin-skin rest lengths are ``pretension_ratio`` = 0.8 of the initial
   lengths (none on the lips, ramping up around them: ``springs.pretension_ratios``), so the
   membrane takes 20% of compression before it can buckle;
-- *bending* (``bend_modulus_n_m`` = 7e-4 N m, on by default; ``energy.Bending``): under
+- *bending* (``bend_modulus_n_m`` = 7e-4 N m, on by default; ``energy.LayerCoupling``): under
   compression nothing else resists a wrinkle at the grid scale but each node's own anchor
   springs, which shrink with the node's area, so with the springs alone the finer the face the
   sooner it folds. A bending modulus is the skin's own (E about 1 MPa, 2 mm thick) and gives the
@@ -39,7 +39,7 @@ a compressed own-anchor spring pushes its node sideways, and on the finer levels
 chin's skin slid off its anchors and settled through the inner layer (12 mm from its generated
 shape; 597 nodes under their anchors at 20,611 nodes). The *tissue* term
 (``tissue_stiffness_n_m3`` = 1e6 N/m^3, about a 6 kPa shear modulus over the 6 mm layer, in the
-range of soft subcutaneous tissue; ``energy.Bending``) holds each node to its place over its
+range of soft subcutaneous tissue; ``energy.LayerCoupling``) holds each node to its place over its
 anchor with a stiffness per area, the same at every resolution.
 
 The generated shape is not exactly the rest state: the simulator first settles the rest pose
@@ -59,11 +59,11 @@ class SkinParams:
     skin_stiffness_n_m: each skin-skin (neighbour) spring, N/m.
     bend_stiffness_n_m: each flap (bending) spring, N/m; 0 (default) leaves them out.
     bend_modulus_n_m: bending modulus D (N m) of the skin relative to its inner layer
-        (``energy.Bending``: D/2 int |lap(skin - anchor) - its rotated rest value|^2); 7e-4 N m
+        (``energy.LayerCoupling``: D/2 int |lap(skin - anchor) - its rotated rest value|^2); 7e-4 N m
         (E about 1 MPa, 2 mm thick) by default, which keeps fine faces from folding (see above);
         0 is the paper's spring set alone.
     tissue_stiffness_n_m3: the subcutaneous tissue's stiffness per area against the skin moving
-        from its place over its inner layer (``energy.Bending``: kt/2 int |d - R d_rest|^2, d the
+        from its place over its inner layer (``energy.LayerCoupling``: kt/2 int |d - R d_rest|^2, d the
         node's offset from its anchor); it holds the skin from sliding over its anchors, which
         the springs do less and less on finer meshes (see above). 0 for the springs alone.
     anchor_stiffness_n_m3: own-anchor spring stiffness per unit of the node's area (N/m per m^2).

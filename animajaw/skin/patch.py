@@ -4,8 +4,8 @@
 (the kinematic ones among them stay kinematic): the nodes themselves, every point a spring of
 theirs reaches, and the two rings round them that the bending term's stencil spans (its
 gradient at a node reads the Laplacian's rows of the node's ring, and those rows the ring's
-ring). The cut keeps the springs with an end among the nodes and the bending term over the
-rings, renumbered; the points outside the nodes enter as fixed positions. Its forces on the
+ring). The cut keeps the springs with an end among the nodes and the coupling (bending,
+tissue) over the rings, renumbered; the points outside the nodes enter as fixed positions. Its forces on the
 nodes, its Hessian there and the energy's changes as they move are the whole model's (the
 energy's level is not: rows of the Laplacian beyond the first ring miss columns, and those
 rows do not change as the nodes move). So a Newton solve of the patch costs what the patch
@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from animajaw.kinematics.pose import JawPose
-from animajaw.skin.energy import Bending, SpringSystem
+from animajaw.skin.energy import LayerCoupling, SpringSystem
 from animajaw.skin.springs import SpringNetwork
 
 
@@ -27,7 +27,7 @@ class SkinPatch:
     """The patch of ``model``'s free ``nodes`` (see the module docstring). ``nodes`` (k,):
     the patch's free nodes (skin indices); ``points`` (m,): every skin node the patch reads,
     ``nodes`` first; ``free``: the local indices of ``nodes`` (0..k-1); ``system``: its
-    springs and bending; ``rest(pose, skin)``: the skin with ``nodes`` at rest."""
+    springs and coupling; ``rest(pose, skin)``: the skin with ``nodes`` at rest."""
 
     def __init__(self, model, nodes, tol_n: float = 1e-5):
         from animajaw.skin.solver_newton import NewtonSolver
@@ -43,9 +43,9 @@ class SkinPatch:
         reach = np.zeros(n, dtype=bool)  # every skin node or anchor (by its node) a spring reaches
         reach[net.a[keep] % n] = True
         reach[net.b[keep] % n] = True
-        bending = model.system.bending
-        if bending is not None:  # the Laplacian's two rings round the nodes
-            lap = bending.lap
+        coupling = model.system.coupling
+        if coupling is not None:  # the Laplacian's two rings round the nodes
+            lap = coupling.lap
             ring = inside.copy()
             for _ in range(2):
                 ring = ring | (abs(lap).T @ ring.astype(float) > 0)
@@ -65,14 +65,14 @@ class SkinPatch:
         self.system = SpringSystem(sub, self.free)
         face = model.face
         self._rest = np.vstack([face.points_m[self.points], face.anchors_m[self.points]])
-        if bending is not None:
-            lap_w = bending.lap[self.points][:, self.points]
+        if coupling is not None:
+            lap_w = coupling.lap[self.points][:, self.points]
             e = np.asarray(face.edges)
             both = (local[e[:, 0]] >= 0) & (local[e[:, 1]] >= 0)
             pts, anchors = face.points_m[self.points], face.anchors_m[self.points]
-            self.system.set_bending(Bending(lap_w, bending.area[self.points], pts - anchors,
-                                            anchors, local[e[both]], bending.modulus,
-                                            bending.tissue))
+            self.system.set_coupling(LayerCoupling(lap_w, coupling.area[self.points], pts - anchors,
+                                                   anchors, local[e[both]], coupling.modulus,
+                                                   coupling.tissue))
         self.newton = NewtonSolver(self, tol_n=tol_n, preconditioner="cholesky")
         self.last = None  # the SolveInfo of the last ``rest``
 
@@ -82,11 +82,11 @@ class SkinPatch:
 
     def positions(self, pose: JawPose, skin: np.ndarray) -> np.ndarray:
         """(2m, 3) the patch's points where ``skin`` (n, 3) has them, and their anchors at
-        ``pose`` (the bending term primed with their turn)."""
+        ``pose`` (the coupling primed with their turn)."""
         model, pts = self.model, self.points
         anchors = model.anchor_positions(pose, pts)
-        if self.system.bending is not None:
-            self.system.bending.prime(anchors, model.anchor_rotations(pose, pts))
+        if self.system.coupling is not None:
+            self.system.coupling.prime(anchors, model.anchor_rotations(pose, pts))
         return np.vstack([np.asarray(skin, dtype=float)[pts], anchors])
 
     def rest(self, pose: JawPose, skin: np.ndarray) -> np.ndarray:

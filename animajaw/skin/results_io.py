@@ -58,7 +58,7 @@ def save_npz(path, model, frames, t_s, solver: str, tol_n: float) -> Path:
         "solver": np.array(solver), "mode": np.array(model.mode), "tol_n": np.array(tol_n),
         "description": np.array(__doc__),
     }
-    bend = model.system.bending
+    bend = model.system.coupling
     arrays["bend_modulus_n_m"] = np.array(bend.modulus if bend is not None else 0.0)
     arrays["tissue_stiffness_n_m3"] = np.array(bend.tissue if bend is not None else 0.0)
     if bend is not None:
@@ -81,7 +81,7 @@ def _bend_target(model, frame) -> np.ndarray:
     """The bending and tissue targets (2n, 3) the solver used at ``frame``: the model primes them
     with the rotations its pose gives (``SkinModel.kinematic_positions``)."""
     anchors = model.kinematic_positions(frame.pose)[model.n_skin:]
-    return model.system.bending.targets(anchors)
+    return model.system.coupling.targets(anchors)
 
 
 def save_vtu_series(folder, model, frames, t_s) -> Path:

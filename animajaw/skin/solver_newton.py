@@ -187,7 +187,7 @@ class NewtonSolver:
             # near rest the Hessian hardly changes: keep the last one for the final polish
             if h is None or residual > self.reuse_below * self.tol_n or not exact_ok or stale:
                 h = sys_.hessian(x_all, project=self.project or not exact_ok, geometry=geom,
-                                 bending=False)
+                                 coupling=False)
                 apply_h = sys_.product(h)
                 precondition = self._preconditioner(h)
             step, used, ok = pcg(apply_h, force.ravel(), precondition,
@@ -198,7 +198,7 @@ class NewtonSolver:
             # Hessian. Met at once: this call switches to the projected Hessian.
             if not ok and exact_ok and not np.any(step):
                 exact_ok = False
-                h = sys_.hessian(x_all, project=True, geometry=geom, bending=False)
+                h = sys_.hessian(x_all, project=True, geometry=geom, coupling=False)
                 apply_h = sys_.product(h)
                 precondition = self._preconditioner(h)
                 step, used2, _ = pcg(apply_h, force.ravel(), precondition,
