@@ -32,26 +32,39 @@ class Subdivided:
     boundary: np.ndarray
 
 
+def _edge_points(pts: np.ndarray, tri: np.ndarray, caller: str, smooth: bool = True):
+    """(edges (E, 2) sorted, inverse (3F,): the edge of each triangle's sides 01 (all
+    triangles), then 12, then 20; boundary (E,); the new point on each edge (E, 3) by Loop's edge
+    rule: 3/8 of each end and 1/8 of each opposite corner, the midpoint on a boundary edge (and
+    on every edge without ``smooth``)). ValueError naming ``caller`` for a non-manifold mesh."""
+    from animajaw.skin.regions import edges_of
+
+    half = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])  # (3F, 2)
+    edges, count = edges_of(tri, return_counts=True)
+    if np.any(count > 2):
+        raise ValueError(f"{caller}: an edge in more than two triangles (not a manifold)")
+    span = int(edges.max()) + 1
+    half.sort(axis=1)
+    inverse = np.searchsorted(edges[:, 0] * span + edges[:, 1], half[:, 0] * span + half[:, 1])
+    boundary = count == 1
+    mid = 0.5 * (pts[edges[:, 0]] + pts[edges[:, 1]])
+    if smooth:
+        opposite = np.concatenate([tri[:, 2], tri[:, 0], tri[:, 1]])
+        opp_sum = np.zeros((len(edges), 3))
+        np.add.at(opp_sum, inverse, pts[opposite])
+        interior = ~boundary
+        mid[interior] = 0.375 * (pts[edges[interior, 0]] + pts[edges[interior, 1]]) + 0.125 * opp_sum[interior]
+    return edges, inverse, boundary, mid
+
+
 def loop_subdivide(points: np.ndarray, triangles: np.ndarray, fixed: np.ndarray | None = None,
                    smooth: bool = True) -> Subdivided:
     """One level of Loop subdivision (module docstring); ``smooth=False`` only splits."""
     pts = np.asarray(points, dtype=float)
     tri = np.asarray(triangles, dtype=np.int64)
     n = len(pts)
-    half = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])  # (3F, 2)
-    opposite = np.concatenate([tri[:, 2], tri[:, 0], tri[:, 1]])
-    key = np.sort(half, axis=1)
-    edges, inverse, count = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-    inverse = inverse.reshape(-1)
-    if np.any(count > 2):
-        raise ValueError("loop_subdivide: an edge in more than two triangles (not a manifold)")
-    boundary = count == 1
-    mid = 0.5 * (pts[edges[:, 0]] + pts[edges[:, 1]])
+    edges, inverse, boundary, mid = _edge_points(pts, tri, "loop_subdivide", smooth)
     if smooth:
-        opp_sum = np.zeros((len(edges), 3))
-        np.add.at(opp_sum, inverse, pts[opposite])
-        interior = ~boundary
-        mid[interior] = 0.375 * (pts[edges[interior, 0]] + pts[edges[interior, 1]]) + 0.125 * opp_sum[interior]
         new_old = _smooth_old(pts, edges, boundary)
         if fixed is not None:
             new_old[np.asarray(fixed, dtype=bool)] = pts[np.asarray(fixed, dtype=bool)]
@@ -100,13 +113,7 @@ def split_where(points: np.ndarray, triangles: np.ndarray, marked: np.ndarray) -
     pts = np.asarray(points, dtype=float)
     tri = np.asarray(triangles, dtype=np.int64)
     n, f = len(pts), len(tri)
-    half = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
-    opposite = np.concatenate([tri[:, 2], tri[:, 0], tri[:, 1]])
-    edges, inverse, count = np.unique(np.sort(half, axis=1), axis=0, return_inverse=True,
-                                      return_counts=True)
-    inverse = inverse.reshape(-1)
-    if np.any(count > 2):
-        raise ValueError("split_where: an edge in more than two triangles (not a manifold)")
+    edges, inverse, boundary, mid = _edge_points(pts, tri, "split_where")
     tri_edges = inverse.reshape(3, f).T  # (F, 3): edges 01, 12, 20 of each triangle
     split = np.zeros(len(edges), dtype=bool)
     split[tri_edges[np.asarray(marked, dtype=bool)]] = True
@@ -116,11 +123,6 @@ def split_where(points: np.ndarray, triangles: np.ndarray, marked: np.ndarray) -
         if not grow.any():
             break
         split[tri_edges[grow]] = True
-    boundary = count == 1
-    opp_sum = np.zeros((len(edges), 3))
-    np.add.at(opp_sum, inverse, pts[opposite])
-    mid = np.where(boundary[:, None], 0.5 * (pts[edges[:, 0]] + pts[edges[:, 1]]),
-                   0.375 * (pts[edges[:, 0]] + pts[edges[:, 1]]) + 0.125 * opp_sum)
     chosen = np.flatnonzero(split)
     new_index = np.full(len(edges), -1, dtype=np.int64)
     new_index[chosen] = n + np.arange(len(chosen))
@@ -180,11 +182,12 @@ def refine(points: np.ndarray, triangles: np.ndarray, labels: np.ndarray, levels
            moving: bool = False):
     """``levels`` of Loop subdivision carrying region labels: (points, triangles, labels,
     fixed); ``moving``: then one more level, by ``split_where``, on the moving skin that is
-    coarser than the rest (``coarse_moving_skin``). A new vertex takes its edge's label where both ends agree, on a boundary edge the
-    label of the end that is not ``fixed`` (the slit's corners, where the lips meet), else the
-    lower ranked (``_RANK``). ``fixed`` vertices keep their place, and so do ``pinned`` boundary
-    vertices and the new ones between two of them (a boundary kept as a polyline: the closed
-    slit's two sides, which smoothed each on its own would part between their vertices)."""
+    coarser than the rest (``coarse_moving_skin``). A new vertex takes its edge's label where both
+    ends agree, on a boundary edge the label of the end that is not ``fixed`` (the slit's
+    corners, where the lips meet), else the lower ranked (``_RANK``). ``fixed`` vertices keep
+    their place, and so do ``pinned`` boundary vertices and the new ones between two of them (a
+    boundary kept as a polyline: the closed slit's two sides, which smoothed each on its own would
+    part between their vertices)."""
     pts, tri = np.asarray(points, dtype=float), np.asarray(triangles, dtype=np.int64)
     lab = np.asarray(labels, dtype=np.int64)
     fix = np.zeros(len(pts), dtype=bool) if fixed is None else np.asarray(fixed, dtype=bool)
