@@ -46,9 +46,10 @@ from animajaw.skin.modes import SkinMode
 from animajaw.bake.store import SampleStore, store_for
 
 log = logging.getLogger(__name__)
-#: Samples a bake solves by default, per skin mode (the rest pose included): with the mirror
-#: fold and the polish, 500 open samples of the default head at 3,838 nodes hold the targets
-#: with a margin (largest held-out miss 0.038 mm, measured by ``animajaw bench skin``).
+#: Samples a bake solves by default, per skin mode (the rest pose included): 500 open samples of
+#: the default head at 5,211 nodes hold the targets with a margin (largest held-out miss 0.047 mm;
+#: 400 at 20,611 nodes 0.025 mm; 200 chewing at 5,211 0.018 mm, measured by ``animajaw bench
+#: skin``).
 DEFAULT_SAMPLES = {SkinMode.OPEN: 500, SkinMode.CHEWING: 200}
 CONNECT_TIMEOUT_S = 10.0
 
