@@ -374,6 +374,7 @@ CASES = [
     case("simulate-tol-0", S + " --tol 0", 2, "--tol = '0'"),
     case("simulate-solver", S + " --solver rk5", 2, "--solver = 'rk5'", "did you mean 'rk4'?"),
     case("simulate-bend-negative", S + " --bend-modulus -1", 2, "--bend-modulus = '-1'"),
+    case("simulate-tissue-negative", S + " --tissue-stiffness -1", 2, "--tissue-stiffness = '-1'"),
     case("simulate-out-is-input", "simulate {w}/traj.csv --nodes 300 --out {w}/traj.csv", 1,
          "a file other than the input"),
     case("simulate-out-unwritable", "simulate {w}/traj.csv --nodes 300 --out /proc/x.npz", 1, "a writable place"),

@@ -81,6 +81,20 @@ def test_simulate_with_bending_writes_what_the_check_needs(tmp_path, capsys):
     assert "--bend-modulus" in capsys.readouterr().err
 
 
+def test_simulate_with_the_springs_alone_writes_no_other_term(tmp_path):
+    """``--bend-modulus 0 --tissue-stiffness 0``: the paper's springs alone, and the file's
+    springs balance every free node by themselves."""
+    out = tmp_path / "springs.npz"
+    assert main(["simulate", "chewing", "--nodes", "700", "--frames", "3", "--bend-modulus", "0",
+                 "--tissue-stiffness", "0", "--out", str(out)]) == 0
+    data = np.load(out)
+    assert float(data["bend_modulus_n_m"]) == 0.0 and float(data["tissue_stiffness_n_m3"]) == 0.0
+    assert "tissue_target" not in data.files
+    free, tol = ~data["kinematic"], float(data["tol_n"])
+    for i in range(3):
+        assert np.linalg.norm(_forces(data, data["positions_m"][i], i)[free], axis=1).max() < tol
+
+
 def test_simulate_rejects_an_unknown_trajectory(tmp_path, capsys):
     code = main(["simulate", "dancing", "--out", str(tmp_path / "x.npz")])
     assert code == 1
@@ -88,8 +102,8 @@ def test_simulate_rejects_an_unknown_trajectory(tmp_path, capsys):
     assert "dancing" in err and err.count("\n") == 1
 
 
-@pytest.mark.parametrize("bend", ["0", "7e-4"])
-def test_bench_skin_prints_every_solver_checked_against_the_reference(bend):
+@pytest.mark.parametrize("bend, tissue", [("0", "0"), ("7e-4", None)])
+def test_bench_skin_prints_every_solver_checked_against_the_reference(bend, tissue):
     """A small `animajaw bench skin` run: each solver's line has its figures, every solver agrees
     with the 1e-9 N reference within 0.1 mm ("ok"), and the ratios are printed (no timing
     assertions: the figures depend on the machine)."""
@@ -100,7 +114,8 @@ def test_bench_skin_prints_every_solver_checked_against_the_reference(bend):
     proc = subprocess.run([sys.executable, "-m", "animajaw", "bench", "skin", "--face", "procedural",
                            "--sizes", "400", "--frames", "4",
                            "--solvers", "newton,live,rk4", "--explicit-frames", "1", "--cap-s", "20",
-                           "--bend-modulus", bend], capture_output=True, text=True, timeout=300)
+                           "--bend-modulus", bend] + (["--tissue-stiffness", tissue] if tissue else []),
+                          capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
     out = proc.stdout
     number = r"(\d+(?:\.\d+)?)"
@@ -113,6 +128,7 @@ def test_bench_skin_prints_every_solver_checked_against_the_reference(bend):
     assert re.search(rf"ratio rk4 / newton .* wall {number}x", out)
     assert re.search(r"live: jaw stopped at frame \d+; at rest", out)
     assert ("bending modulus" in out) == (bend != "0")
+    assert ("no tissue term" in out) == (tissue == "0")
 
 
 def test_simulate_runs_the_procedural_head_on_request(tmp_path, capsys):

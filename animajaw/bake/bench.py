@@ -47,13 +47,12 @@ def add_arguments(parser) -> None:
                         "30; 0 skips it)")
 
 
-def _bakes(sizes, files, bend_modulus, face_spec=None) -> dict:
+def _bakes(sizes, files, params, face_spec=None) -> dict:
     """{requested nodes: {mode: path}} from the files given, else the cache."""
     from animajaw.bake.cache import find_bake
     from animajaw.skin.bake_io import read_record
     from animajaw.skin.mesh_io import choose_face
     from animajaw.skin.model import SkinModel
-    from animajaw.skin.params import SkinParams
 
     given = defaultdict(dict)
     for f in files:
@@ -61,7 +60,7 @@ def _bakes(sizes, files, bend_modulus, face_spec=None) -> dict:
         given[rec["nodes"]][rec["mode"]] = f
     out = {}
     for n in sizes:
-        face = choose_face(face_spec, n, SkinParams(bend_modulus_n_m=bend_modulus))
+        face = choose_face(face_spec, n, params)
         out[n] = {}
         for mode in SkinMode:
             path = given.get(face.n_nodes, {}).get(mode) or find_bake(SkinModel(face, mode))
@@ -73,11 +72,8 @@ def _bakes(sizes, files, bend_modulus, face_spec=None) -> dict:
 def run(args, say, progress=None) -> int:
     skin_bench.settle(args)
     sizes, solvers = list(args.sizes), list(args.solvers)
-    if args.bend_modulus is None:
-        from animajaw.skin.params import SkinParams
-
-        args.bend_modulus = SkinParams().bend_modulus_n_m
-    args.bakes = _bakes(sizes, args.bake, args.bend_modulus, args.face) if "baked" in solvers else {}
+    args.params = skin_bench.skin_params(args)
+    args.bakes = _bakes(sizes, args.bake, args.params, args.face) if "baked" in solvers else {}
     code = skin_bench.run(args, say, progress)
     if "baked" in solvers:
         for n in sizes:
@@ -118,11 +114,10 @@ def _verdict(worst: float, mean: float) -> str:
 def _baked_report(n_nodes: int, args, say) -> None:
     from animajaw.skin.mesh_io import choose_face
     from animajaw.skin.model import SkinModel
-    from animajaw.skin.params import SkinParams
     from animajaw.skin.simulator import SkinSimulator
 
     bakes = args.bakes.get(n_nodes, {})
-    face = choose_face(args.face, n_nodes, SkinParams(bend_modulus_n_m=args.bend_modulus))
+    face = choose_face(args.face, n_nodes, args.params)
     say(f"\n== baked skin beside newton, {face.n_nodes} nodes")
     if not bakes:
         say(f"  no bake of this face (make one: animajaw bake --nodes {n_nodes} --mode open --cache; "

@@ -20,6 +20,7 @@ from animajaw.skin.modes import SkinMode
 #: skin up to about 10 mm thick; at most a million frames.
 TOL_N = Range(1e-9, 1.0, "N")
 BEND_MODULUS = Range(0.0, 0.1, "N m")
+TISSUE = Range(0.0, 1e8, "N/m^3")
 FRAMES = Range(1, 1_000_000, integer=True)
 MOTIONS = ("chewing", "swallowing")
 
@@ -48,7 +49,12 @@ def register(sub) -> None:
     p.add_argument("--bend-modulus", type=number(BEND_MODULUS), default=None, metavar="N_M",
                    help="skin bending modulus D in N m (default: SkinParams', 7e-4, skin about 2 mm "
                    "thick; it keeps faces finer than 5,000 nodes from folding at wide opening); 0 "
-                   f"for the paper's springs alone; {limits(BEND_MODULUS)}")
+                   f"for none; {limits(BEND_MODULUS)}")
+    p.add_argument("--tissue-stiffness", type=number(TISSUE), default=None, metavar="N_M3",
+                   help="the tissue's stiffness per area holding the skin over its inner layer, N/m^3 "
+                   "(default: SkinParams', 1e6; it keeps faces finer than 15,000 nodes from slipping "
+                   "through their inner layer); 0 for none, and with --bend-modulus 0 the paper's "
+                   f"springs alone; {limits(TISSUE)}")
     p.add_argument("--tol", type=number(TOL_N), default=1e-5,
                    help=f"rest tolerance, max residual in N (default 1e-5, {TOL_N.expected()})")
     p.add_argument("--rate", type=number(FPS), default=30.0,
@@ -156,9 +162,8 @@ def run(args) -> int:
         mode = SkinMode.CHEWING if kinds == {MotionName.CHEW} else SkinMode.OPEN
     from animajaw.skin.params import SkinParams
 
-    if args.bend_modulus is None:
-        args.bend_modulus = SkinParams().bend_modulus_n_m
-    params = SkinParams(bend_modulus_n_m=args.bend_modulus)
+    params = SkinParams.of(bend_modulus_n_m=args.bend_modulus,
+                           tissue_stiffness_n_m3=args.tissue_stiffness)
     from animajaw.skin.mesh_io import choose_face
 
     face = choose_face(args.face, args.nodes, params, args.regions)

@@ -72,7 +72,10 @@ def add_arguments(parser) -> None:
                         "or a face mesh file (its own size; --sizes ignored)")
     parser.add_argument("--bend-modulus", type=number(Range(0.0, 0.1, "N m")), default=None,
                         metavar="N_M", help="skin bending modulus, N m (default: SkinParams', 7e-4; "
-                        "0: the paper's springs alone)")
+                        "0: none)")
+    parser.add_argument("--tissue-stiffness", type=number(Range(0.0, 1e8, "N/m^3")), default=None,
+                        metavar="N_M3", help="the tissue's stiffness per area, N/m^3 (default: "
+                        "SkinParams', 1e6; 0: none; with --bend-modulus 0 the paper's springs alone)")
 
 
 def _ms(seconds: float) -> str:
@@ -108,9 +111,8 @@ def _run(sim, poses, cap_s=None):
 def _bench_size(n_nodes, solvers, args, poses, say, bar):
     t0 = time.perf_counter()
     from animajaw.skin.mesh_io import choose_face
-    from animajaw.skin.params import SkinParams
 
-    model = SkinModel(choose_face(args.face, n_nodes, SkinParams(bend_modulus_n_m=args.bend_modulus)), "chewing")
+    model = SkinModel(choose_face(args.face, n_nodes, args.params), "chewing")
     say(f"\n== {model.n_skin} skin nodes ({model.n_free} free), {len(model.network)} springs, "
           f"{len(poses)} chewing frames; setup {time.perf_counter() - t0:.2f} s")
     bar.set_description(f"{n_nodes} nodes: reference", refresh=True)
@@ -212,20 +214,25 @@ def settle(args) -> None:
             setattr(args, key, value)
 
 
+def skin_params(args):
+    """The SkinParams of the options (``--bend-modulus``, ``--tissue-stiffness``; defaults where
+    left out)."""
+    from animajaw.skin.params import SkinParams
+
+    return SkinParams.of(bend_modulus_n_m=args.bend_modulus, tissue_stiffness_n_m3=args.tissue_stiffness)
+
+
 def run(args, say, progress=None) -> int:
     """Run the benchmark; ``say(line)`` prints the report (the CLI passes ``print``);
     ``progress(total)`` gives a progress bar (update, set_description, close), or None."""
     settle(args)
     sizes, solvers = list(args.sizes), list(args.solvers)
-    if args.bend_modulus is None:
-        from animajaw.skin.params import SkinParams
-
-        args.bend_modulus = SkinParams().bend_modulus_n_m
+    args.params = skin_params(args)
     poses = _chewing_poses(args.frames)
     say(f"skin bench: rest tolerance max |f| < {args.tol:g} N on every free node, checked "
           f"against a 1e-9 N Newton reference (every node within {AGREEMENT_M * 1e3:g} mm); "
           f"chewing at 30 fps, max hinge {np.rad2deg(max(p.hinge_rad for p in poses)):.1f} deg"
-          + (f", bending modulus {args.bend_modulus:g} N m" if args.bend_modulus else ", no bending term"))
+          f", {args.params.terms()}")
     medians = {}
     bar = (progress or (lambda total: _NoProgress()))(len(sizes) * (len(solvers) + 1))
     try:

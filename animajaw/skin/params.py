@@ -113,6 +113,19 @@ class SkinParams:
     chewing_lip_band_m: float = 0.01
     modiolus_radius_m: float = 0.004
 
+    @classmethod
+    def of(cls, **values) -> "SkinParams":
+        """The defaults with those of ``values`` that are not None (what the commands' options
+        give: an option left out keeps the default)."""
+        return cls(**{name: value for name, value in values.items() if value is not None})
+
+    def terms(self) -> str:
+        """The terms beyond the paper's springs, in words (benchmarks' headers)."""
+        bend = f"bending modulus {self.bend_modulus_n_m:g} N m" if self.bend_modulus_n_m else "no bending term"
+        tissue = (f"tissue {self.tissue_stiffness_n_m3:g} N/m^3" if self.tissue_stiffness_n_m3
+                  else "no tissue term")
+        return f"{bend}, {tissue}"
+
     def __post_init__(self):
         for name in (
             "areal_density_kg_m2",
