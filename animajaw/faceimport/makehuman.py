@@ -174,6 +174,7 @@ def build_parts(obj: ObjMesh, points_file: np.ndarray, lm: Landmarks, skin_pts: 
     """The rigid parts: teeth and gums of both arches, the tongue, the eyes and the jaw bones.
     Returns [(name, points, triangles, carrier, material, rgb or None), ...]."""
     from animajaw.skin import anatomy as A
+    from animajaw.skin.eyes import eyeball, fit_sphere
     from animajaw.skin.subdivide import loop_subdivide
 
     up_arch = A.fit_arch(points_file[np.unique(obj.group(UPPER_TEETH))], upper=True)
@@ -211,9 +212,9 @@ def build_parts(obj: ObjMesh, points_file: np.ndarray, lm: Landmarks, skin_pts: 
         t_pts, tri = sub.points, sub.triangles
     parts.append(("tongue", t_pts, tri, "jaw", "tongue", None))
     for name in EYES:
-        centre, radius = A.fit_sphere(points_file[np.unique(obj.group(name))])
+        centre, radius = fit_sphere(points_file[np.unique(obj.group(name))])
         lm.eyes.append((centre, radius))
-        pts, tris, rgb = A.eyeball(centre, radius, np.array([0.0, 0.0, 1.0]))
+        pts, tris, rgb = eyeball(centre, radius, np.array([0.0, 0.0, 1.0]))
         parts.append((name.replace("helper-", "").replace("-", "_"), pts, tris, "skull", "eye", rgb))
     return parts
 
