@@ -111,18 +111,20 @@ def test_hessian_matches_finite_differences_of_the_force(which, request):
     np.linalg.cholesky(hp)  # raises LinAlgError unless positive definite
 
 
+def _coupling_energy(model):
+    """(the generated skin and inner layer (2n, 3), x -> the energy of ``model``'s coupling
+    term alone at x)."""
+    term, face, n = model.system.coupling, model.face, model.n_skin
+    return (np.vstack([face.points_m, face.anchors_m]),
+            lambda xa: term.energy(term.residual(xa[:n] - xa[n:], xa[n:])))
+
+
 def test_bending_costs_nothing_at_the_generated_shape_or_under_a_rigid_motion(bending_only):
     """The bending term alone (springs subtracted) is zero for the generated skin and its
     inner layer, and stays zero when both are turned and moved rigidly; a wrinkle costs more
     the shorter its wavelength (the fourth power, where springs offer nothing)."""
-    bend = bending_only.system.coupling
-    face = bending_only.face
-    x = np.vstack([face.points_m, face.anchors_m])
-    n = bending_only.n_skin
-
-    def bend_energy(xa):
-        return bend.energy(bend.residual(xa[:n] - xa[n:], xa[n:]))
-
+    face, n = bending_only.face, bending_only.n_skin
+    x, bend_energy = _coupling_energy(bending_only)
     assert bend_energy(x) == pytest.approx(0.0, abs=1e-15)
     c, s_ = np.cos(0.7), np.sin(0.7)
     rot = np.array([[1, 0, 0], [0, c, -s_], [0, s_, c]]) @ np.array([[c, 0, s_], [0, 1, 0], [-s_, 0, c]])
@@ -149,12 +151,8 @@ def test_the_tissue_resists_sliding_at_any_wavelength_and_nothing_rigid(tissue_o
     face = tissue_only.face
     kt = face.params.tissue_stiffness_n_m3
     assert kt > 0 and term.modulus == 0.0
-    x = np.vstack([face.points_m, face.anchors_m])
     n = tissue_only.n_skin
-
-    def energy(xa):
-        return term.energy(term.residual(xa[:n] - xa[n:], xa[n:]))
-
+    x, energy = _coupling_energy(tissue_only)
     assert energy(x) == pytest.approx(0.0, abs=1e-15)
     c, s_ = np.cos(0.5), np.sin(0.5)
     rot = np.array([[c, -s_, 0], [s_, c, 0], [0, 0, 1]])

@@ -113,9 +113,8 @@ def _check_rest(model: SkinModel) -> None:
     through = SkinSimulator(model, "newton", warn_through=False).rest_through  # said below
     if through:
         raise BakeError(f"{model.face.source}, {model.mode} mode: {through} of its {model.n_skin} "
-                        "skin nodes settle under their inner layer at rest (pushed through by the "
-                        "pre-tension), so a bake would fit a skin with no anatomical meaning: bake "
-                        "fewer --nodes")
+                        f"skin nodes {SkinModel.THROUGH_LAYER}; a bake would fit a skin with no "
+                        "anatomical meaning")
 
 
 def run_bake(face, mode: str, out, samples: int | None = None, scheduler: str | None = None,

@@ -16,18 +16,15 @@ from animajaw.cli.args import choice_of, integer, limits, number, plain
 from animajaw.errors import DataFileError
 from animajaw.skin.modes import SkinMode
 
-#: Rest tolerances the solvers can meet (the bench's reference uses 1e-9 N); bending moduli of a
-#: skin up to about 10 mm thick; at most a million frames.
+#: Rest tolerances the solvers can meet (the bench's reference uses 1e-9 N); at most a million
+#: frames.
 TOL_N = Range(1e-9, 1.0, "N")
-BEND_MODULUS = Range(0.0, 0.1, "N m")
-TISSUE = Range(0.0, 1e8, "N/m^3")
 FRAMES = Range(1, 1_000_000, integer=True)
 MOTIONS = ("chewing", "swallowing")
 
 
-
-
 def register(sub) -> None:
+    from animajaw.skin.limits import BEND_MODULUS, TISSUE_STIFFNESS
     from animajaw.skin.simulator import SOLVERS
 
     p = sub.add_parser("simulate", help="simulate the skin over a trajectory and write an .npz",
@@ -50,11 +47,11 @@ def register(sub) -> None:
                    help="skin bending modulus D in N m (default: SkinParams', 7e-4, skin about 2 mm "
                    "thick; it keeps faces finer than 5,000 nodes from folding at wide opening); 0 "
                    f"for none; {limits(BEND_MODULUS)}")
-    p.add_argument("--tissue-stiffness", type=number(TISSUE), default=None, metavar="N_M3",
+    p.add_argument("--tissue-stiffness", type=number(TISSUE_STIFFNESS), default=None, metavar="N_M3",
                    help="the tissue's stiffness per area holding the skin over its inner layer, N/m^3 "
                    "(default: SkinParams', 1e6; it keeps faces finer than 15,000 nodes from slipping "
                    "through their inner layer); 0 for none, and with --bend-modulus 0 the paper's "
-                   f"springs alone; {limits(TISSUE)}")
+                   f"springs alone; {limits(TISSUE_STIFFNESS)}")
     p.add_argument("--tol", type=number(TOL_N), default=1e-5,
                    help=f"rest tolerance, max residual in N (default 1e-5, {TOL_N.expected()})")
     p.add_argument("--rate", type=number(FPS), default=30.0,

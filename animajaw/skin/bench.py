@@ -47,6 +47,7 @@ FULL = dict(sizes=[5000, 20000], frames=30,
 def add_arguments(parser) -> None:
     from animajaw.checks import SKIN_NODES, Range
     from animajaw.argtypes import integer, name_list, number, number_list
+    from animajaw.skin.limits import BEND_MODULUS, TISSUE_STIFFNESS
     from animajaw.skin.simulator import SOLVERS
 
     q, f = QUICK, FULL
@@ -70,10 +71,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--face", default="default", metavar="FACE",
                         help="default (the MakeHuman head), procedural (any size from 300 nodes), "
                         "or a face mesh file (its own size; --sizes ignored)")
-    parser.add_argument("--bend-modulus", type=number(Range(0.0, 0.1, "N m")), default=None,
+    parser.add_argument("--bend-modulus", type=number(BEND_MODULUS), default=None,
                         metavar="N_M", help="skin bending modulus, N m (default: SkinParams', 7e-4; "
                         "0: none)")
-    parser.add_argument("--tissue-stiffness", type=number(Range(0.0, 1e8, "N/m^3")), default=None,
+    parser.add_argument("--tissue-stiffness", type=number(TISSUE_STIFFNESS), default=None,
                         metavar="N_M3", help="the tissue's stiffness per area, N/m^3 (default: "
                         "SkinParams', 1e6; 0: none; with --bend-modulus 0 the paper's springs alone)")
 
@@ -118,8 +119,8 @@ def _bench_size(n_nodes, solvers, args, poses, say, bar):
     bar.set_description(f"{n_nodes} nodes: reference", refresh=True)
     reference = SkinSimulator(model, "newton", tol_n=1e-9)
     if reference.rest_through:  # the figures below are of a skin with no anatomical meaning
-        say(f"  WARNING: at rest {reference.rest_through} skin nodes lie under their inner layer, "
-            "pushed through it by the pre-tension: the skin model does not hold this resolution")
+        say(f"  WARNING: {reference.rest_through} of the {model.n_skin} skin nodes "
+            f"{SkinModel.THROUGH_LAYER}")
     ref, _ = _run(reference, poses)
     bar.update(1)
     ref_x = [f.positions_m for f in ref]

@@ -11,14 +11,20 @@ import math
 
 import numpy as np
 
+from animajaw.checks import Range
 from animajaw.kinematics.envelope import physiological_for
 
 #: Memory of the face, one skin model and one solver (Newton's Hessian and preconditioner), per
 #: skin node: 8-9 kB measured at 2,000-30,000 nodes; 12 kB leaves the margin of an estimate.
 BYTES_PER_NODE = 12_000
 #: Bytes a kept frame takes per skin node (simulate keeps every frame: positions of the skin
-#: and the inner layer, the bending targets, then the stacked copies the .npz writer makes).
-FRAME_BYTES_PER_NODE = 2 * (6 * 8) + 3 * 8 + 2 * (6 * 8)
+#: and the inner layer, the bending and tissue targets, then the stacked copies the .npz writer
+#: makes).
+FRAME_BYTES_PER_NODE = 2 * (6 * 8) + 2 * (3 * 8) + 2 * (6 * 8)
+#: What the commands accept for the skin's bending modulus (a skin up to about 10 mm thick) and
+#: tissue stiffness (``SkinParams``; 0 leaves the term out)
+BEND_MODULUS = Range(0.0, 0.1, "N m")
+TISSUE_STIFFNESS = Range(0.0, 1e8, "N/m^3")
 #: How far outside the human envelope a pose may be (a read-back's overshoot and noise, rounding):
 #: 2 degrees of hinge, 2 mm of lateral shift or throat.
 TOLERANCE = (math.radians(2.0), 2e-3, 2e-3, 2e-3)

@@ -100,10 +100,10 @@ class SkinModel:
         if face.params.bend_modulus_n_m > 0 or face.params.tissue_stiffness_n_m3 > 0:
             from animajaw.skin.energy import LayerCoupling
             from animajaw.skin.face import cotangent_laplacian
-            self.system.set_coupling(LayerCoupling(cotangent_laplacian(face.points_m, face.triangles), face.area_m2,
-                                            face.points_m - face.anchors_m, face.anchors_m, face.edges,
-                                            face.params.bend_modulus_n_m,
-                                            face.params.tissue_stiffness_n_m3))
+            lap = cotangent_laplacian(face.points_m, face.triangles)
+            self.system.set_coupling(LayerCoupling(
+                lap, face.area_m2, face.points_m - face.anchors_m, face.anchors_m, face.edges,
+                face.params.bend_modulus_n_m, face.params.tissue_stiffness_n_m3))
         self._rest_all = np.vstack([face.points_m, face.anchors_m])
         # the share of the jaw's pose each anchor follows, and in chewing mode each rigid lip
         self.lip_shares = None
@@ -141,6 +141,12 @@ class SkinModel:
         rot[:, 1, 1] = rot[:, 2, 2] = c
         rot[:, 1, 2], rot[:, 2, 1] = -s, s
         return rot
+
+    #: what a rest state with skin under its inner layer means, and what to do (the simulator's
+    #: warning, the bake's refusal and the bench's flag say it after "k of the n nodes")
+    THROUGH_LAYER = ("settle under their inner layer at rest, pushed through it by the skin's "
+                     "pre-tension: the skin model does not hold this face at this resolution (use "
+                     "fewer nodes, or keep the tissue term, SkinParams.tissue_stiffness_n_m3)")
 
     def through_inner_layer(self, skin_m: np.ndarray, pose: JawPose = JawPose()) -> np.ndarray:
         """Indices of the skin nodes of ``skin_m`` (n, 3) at ``pose`` lying at or under their

@@ -121,7 +121,8 @@ class SkinParams:
 
     def terms(self) -> str:
         """The terms beyond the paper's springs, in words (benchmarks' headers)."""
-        bend = f"bending modulus {self.bend_modulus_n_m:g} N m" if self.bend_modulus_n_m else "no bending term"
+        bend = (f"bending modulus {self.bend_modulus_n_m:g} N m" if self.bend_modulus_n_m
+                else "no bending term")
         tissue = (f"tissue {self.tissue_stiffness_n_m3:g} N/m^3" if self.tissue_stiffness_n_m3
                   else "no tissue term")
         return f"{bend}, {tissue}"

@@ -140,10 +140,8 @@ class SkinSimulator:
         #: skin nodes of the rest state pushed through their inner layer (``through_inner_layer``)
         self.rest_through = int(model.through_inner_layer(self.rest_m[:model.n_skin]).size)
         if self.rest_through and warn_through:
-            log.warning("skin: %d of the %d nodes of %s (%s mode) settle under their inner layer at "
-                        "rest, pushed through it by the skin's pre-tension: the skin model does not "
-                        "hold this face at this resolution (try fewer nodes)", self.rest_through,
-                        model.n_skin, model.face.source, model.mode)
+            log.warning("skin: %d of the %d nodes of %s (%s mode) %s", self.rest_through,
+                        model.n_skin, model.face.source, model.mode, SkinModel.THROUGH_LAYER)
         self._rest_normals = triangle_normals(self.rest_m[:model.n_skin], model.face.triangles)
         self._x = x_free
         self._v = np.zeros_like(x_free)
